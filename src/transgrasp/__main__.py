@@ -1,0 +1,3 @@
+from transgrasp.cli import main
+
+raise SystemExit(main())

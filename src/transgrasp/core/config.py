@@ -1,0 +1,157 @@
+"""Typed dataclass configs: load from YAML, override from the CLI, save resolved.
+
+A config is a tree of ``@dataclass`` types with defaults; each field's docstring
+(a string literal under it) documents it. :func:`from_dict` builds the tree
+from a nested mapping and rejects unknown keys with the list of valid ones;
+:func:`to_dict` gives the resolved tree back for saving next to a run's outputs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+from transgrasp.core.errors import InputError
+
+__all__ = ["apply_overrides", "from_dict", "load_yaml", "save_yaml", "to_dict"]
+
+C = TypeVar("C")
+
+
+def to_dict(cfg: Any) -> dict[str, Any]:
+    """Resolved config as plain Python (tuples become lists)."""
+    if not dataclasses.is_dataclass(cfg) or isinstance(cfg, type):
+        raise InputError(f"expected a dataclass instance, got {type(cfg).__name__}")
+
+    def conv(v: Any) -> Any:
+        if dataclasses.is_dataclass(v) and not isinstance(v, type):
+            return {f.name: conv(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        if isinstance(v, (list, tuple)):
+            return [conv(x) for x in v]
+        if isinstance(v, dict):
+            return {k: conv(x) for k, x in v.items()}
+        if isinstance(v, Path):
+            return str(v)
+        return v
+
+    return conv(cfg)  # type: ignore[no-any-return]
+
+
+def _coerce(tp: Any, value: Any, where: str) -> Any:
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp) and isinstance(tp, type):
+        if isinstance(value, tp):
+            return value
+        if not isinstance(value, dict):
+            raise InputError(f"config {where}: expected a mapping for {tp.__name__}, got {type(value).__name__}")
+        return from_dict(tp, value, _where=where)
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for arg in args:
+            if arg is type(None):
+                continue
+            try:
+                return _coerce(arg, value, where)
+            except InputError as exc:
+                errors.append(str(exc))
+        raise InputError(f"config {where}: {value!r} fits none of {args}")
+    if origin is typing.Literal:
+        allowed = typing.get_args(tp)
+        if value not in allowed:
+            raise InputError(f"config {where}: {value!r} is not one of {list(allowed)}")
+        return value
+    if origin in (tuple, list):
+        args = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise InputError(f"config {where}: expected a list, got {value!r}")
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            if len(args) != len(value):
+                raise InputError(f"config {where}: expected {len(args)} entries, got {len(value)}")
+            return tuple(_coerce(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
+        inner = args[0] if args else Any
+        seq = [_coerce(inner, v, f"{where}[{i}]") for i, v in enumerate(value)]
+        return tuple(seq) if origin is tuple else seq
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"config {where}: expected a number, got {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise InputError(f"config {where}: expected an integer, got {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise InputError(f"config {where}: expected true/false, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise InputError(f"config {where}: expected a string, got {value!r}")
+        return value
+    if tp is Path:
+        return Path(value)
+    return value
+
+
+def from_dict(cls: type[C], data: dict[str, Any], _where: str = "") -> C:
+    """Build dataclass ``cls`` from a nested mapping, checking keys and types."""
+    if not (dataclasses.is_dataclass(cls) and isinstance(cls, type)):
+        raise InputError(f"{cls} is not a dataclass type")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise InputError(f"config {_where or cls.__name__}: unknown key(s) {unknown}; valid keys are {sorted(fields)}")
+    kwargs = {}
+    for name, value in data.items():
+        kwargs[name] = _coerce(hints[name], value, f"{_where + '.' if _where else ''}{name}")
+    return cls(**kwargs)
+
+
+def load_yaml(cls: type[C], path: str | Path) -> C:
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"config file not found: {path}")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise InputError(f"{path}: invalid YAML ({exc})") from exc
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: a config file must be a YAML mapping")
+    return from_dict(cls, data, _where=path.name)
+
+
+def save_yaml(cfg: Any, path: str | Path) -> None:
+    import yaml
+
+    from transgrasp.core.io import atomic_write_text
+
+    atomic_write_text(path, yaml.safe_dump(to_dict(cfg), sort_keys=False))
+
+
+def apply_overrides(cfg: C, overrides: list[str]) -> C:
+    """Apply ``a.b.c=value`` overrides (values parsed as YAML scalars) to a config."""
+    import yaml
+
+    data = to_dict(cfg)
+    for item in overrides:
+        if "=" not in item:
+            raise InputError(f"override {item!r} must look like key.sub=value")
+        key, raw = item.split("=", 1)
+        node = data
+        parts = key.split(".")
+        for p in parts[:-1]:
+            if not isinstance(node, dict) or p not in node:
+                raise InputError(f"override {item!r}: no config section {p!r}")
+            node = node[p]
+        if parts[-1] not in node:
+            raise InputError(f"override {item!r}: no key {parts[-1]!r}; valid: {sorted(node)}")
+        node[parts[-1]] = yaml.safe_load(raw)
+    return from_dict(type(cfg), data)

@@ -1,0 +1,28 @@
+"""Camera geometry: back-projection, projection, normals, object frames."""
+
+from transgrasp.geometry.fitting import (
+    ObjectGeometry,
+    PointCloud,
+    axis_from_normals,
+    fit_circle,
+    fit_object_frame,
+    pca_frame,
+)
+from transgrasp.geometry.normals import knn_normals, normals_from_depth, orient_toward
+from transgrasp.geometry.projection import backproject, check_mask, pixel_grid, project
+
+__all__ = [
+    "ObjectGeometry",
+    "PointCloud",
+    "axis_from_normals",
+    "backproject",
+    "check_mask",
+    "fit_circle",
+    "fit_object_frame",
+    "knn_normals",
+    "normals_from_depth",
+    "orient_toward",
+    "pca_frame",
+    "pixel_grid",
+    "project",
+]

@@ -1,0 +1,275 @@
+"""Point clouds and object frames of (mostly) solids of revolution.
+
+One-sided views and the centroid
+--------------------------------
+A camera sees only the front of a vessel. The mean of the visible points is
+biased toward the camera: for a cylinder of radius R seen as a half circle the
+mean lies ``2R/π ≈ 0.64 R`` in front of the axis (and a glass beaker is R = 25–45
+mm, so the raw mean is off by 16–29 mm — more than a grasp can tolerate). We
+correct it: find the axis direction from the normals (for a surface of revolution
+every wall normal meets the axis, so the axis is the direction most orthogonal to
+them), project the points onto the plane orthogonal to the axis, fit a circle
+(algebraic least squares) — its centre is the axis line and its radius the object
+radius — and place the centroid on that line at the middle of the axial extent.
+When the cloud does not look like a wall of revolution (flat box faces, a few
+points, a poor circle fit) we fall back to plain PCA and say so in
+``ObjectGeometry.axis_method``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from transgrasp.core.errors import FrameMismatchError, InputError
+from transgrasp.core.transform import RigidTransform
+from transgrasp.geometry.normals import knn_normals
+
+__all__ = ["ObjectGeometry", "PointCloud", "axis_from_normals", "fit_circle", "fit_object_frame", "pca_frame"]
+
+
+@dataclass(frozen=True)
+class PointCloud:
+    """Points (and optional normals) in a named frame.
+
+    Attributes:
+        points: (N, 3) float64, metres, finite.
+        normals: (N, 3) float64 unit vectors, or None.
+        frame: coordinate frame of both, e.g. ``"cam"``.
+    """
+
+    points: np.ndarray
+    normals: np.ndarray | None = None
+    frame: str = "cam"
+
+    def __post_init__(self) -> None:
+        pts = np.asarray(self.points, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise InputError(f"points must be (N, 3), got {pts.shape}")
+        if not np.all(np.isfinite(pts)):
+            raise InputError(
+                f"points contain {int((~np.isfinite(pts)).any(axis=1).sum())} NaN/inf rows; drop them first"
+            )
+        object.__setattr__(self, "points", pts)
+        if self.normals is not None:
+            n = np.asarray(self.normals, dtype=np.float64)
+            if n.shape != pts.shape:
+                raise InputError(f"normals must match points {pts.shape}, got {n.shape}")
+            if not np.all(np.isfinite(n)):
+                raise InputError("normals contain NaN/inf; drop those points or recompute normals")
+            norms = np.linalg.norm(n, axis=1)
+            if np.any(np.abs(norms - 1.0) > 1e-3):
+                raise InputError("normals must be unit vectors")
+            object.__setattr__(self, "normals", n)
+
+    def __len__(self) -> int:
+        return int(self.points.shape[0])
+
+    def with_knn_normals(self, k: int = 16, viewpoint: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> PointCloud:
+        return PointCloud(self.points, knn_normals(self.points, k=k, viewpoint=viewpoint), self.frame)
+
+    def transformed(self, T: RigidTransform) -> PointCloud:
+        if T.from_frame != self.frame:
+            raise FrameMismatchError(f"{T.name} maps from {T.from_frame!r}, but the cloud is in {self.frame!r}")
+        normals = None if self.normals is None else T.apply_vectors(self.normals)
+        return PointCloud(T.apply(self.points), normals, T.to_frame)
+
+
+@dataclass(frozen=True)
+class ObjectGeometry:
+    """Object frame estimated from a (one-sided) cloud.
+
+    Attributes:
+        centroid: (3,) metres: geometric centre (on the axis, mid-height for revolution fits).
+        axis: (3,) unit principal axis ``v_main`` (the symmetry axis for vessels), pointing "up"
+            (toward ``up_hint`` when given).
+        radius: metres: circle-fit radius (revolution) or half the larger cross extent (PCA).
+        height: metres: extent along the axis.
+        extents: (3,) metres: extent along axis and two orthogonal cross directions.
+        frame: frame of all vectors.
+        axis_method: ``"normals"`` (revolution fit) or ``"pca"`` (fallback).
+        circle_rms_m: RMS residual of the circle fit (NaN for PCA).
+        n_points: points used.
+    """
+
+    centroid: np.ndarray
+    axis: np.ndarray
+    radius: float
+    height: float
+    extents: np.ndarray
+    frame: str = "cam"
+    axis_method: Literal["normals", "pca"] = "pca"
+    circle_rms_m: float = float("nan")
+    n_points: int = 0
+    cross_axes: np.ndarray = field(default_factory=lambda: np.eye(3)[1:])
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "frame": self.frame,
+            "centroid_m": self.centroid.tolist(),
+            "axis": self.axis.tolist(),
+            "radius_m": float(self.radius),
+            "height_m": float(self.height),
+            "extents_m": self.extents.tolist(),
+            "axis_method": self.axis_method,
+            "circle_rms_m": None if not np.isfinite(self.circle_rms_m) else float(self.circle_rms_m),
+            "n_points": int(self.n_points),
+        }
+
+
+def pca_frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(mean (3,), axes (3, 3) rows by decreasing variance, variances (3,))``."""
+    pts = np.asarray(points, dtype=np.float64)
+    mean = pts.mean(axis=0)
+    cov = np.cov((pts - mean).T)
+    vals, vecs = np.linalg.eigh(cov)
+    order = np.argsort(vals)[::-1]
+    return mean, vecs[:, order].T, vals[order]
+
+
+def axis_from_normals(
+    normals: np.ndarray, cap_cos: float = np.cos(np.deg2rad(30.0))
+) -> tuple[np.ndarray, float, float]:
+    """Direction most orthogonal to a set of normals: smallest eigenvector of ``Σ n nᵀ``.
+
+    One refinement pass drops normals within 30° of the first estimate (rims, bottoms,
+    lids: "cap" normals parallel to the axis) and solves again.
+
+    Returns:
+        ``(axis (3,), planarity, spread)``: planarity = smallest / middle eigenvalue
+        (≈ 0 for a clean wall of revolution, ≈ 1 for normals with no common orthogonal);
+        spread = middle / largest eigenvalue (≈ 0 when all normals are parallel, as on a
+        flat face, where the "axis" is not determined).
+    """
+    n = np.asarray(normals, dtype=np.float64)
+    axis = np.array([0.0, 0.0, 1.0])
+    planarity, spread = 1.0, 0.0
+    for _ in range(2):
+        vals, vecs = np.linalg.eigh(n.T @ n)
+        axis = vecs[:, 0]
+        planarity = float(vals[0] / max(vals[1], 1e-12))
+        spread = float(vals[1] / max(vals[2], 1e-12))
+        keep = np.abs(n @ axis) < cap_cos
+        if keep.sum() < 10 or keep.all():
+            break
+        n = n[keep]
+    return axis, planarity, spread
+
+
+def fit_circle(xy: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """Algebraic (Kåsa) least-squares circle fit to (N, 2) points -> ``(centre, radius, rms)``."""
+    xy = np.asarray(xy, dtype=np.float64)
+    A = np.column_stack([2 * xy[:, 0], 2 * xy[:, 1], np.ones(len(xy))])
+    b = (xy**2).sum(axis=1)
+    sol, *_ = np.linalg.lstsq(A, b, rcond=None)
+    centre = sol[:2]
+    r2 = sol[2] + centre @ centre
+    radius = float(np.sqrt(max(r2, 0.0)))
+    rms = float(np.sqrt(np.mean((np.linalg.norm(xy - centre, axis=1) - radius) ** 2)))
+    return centre, radius, rms
+
+
+def _orthonormal_pair(axis: np.ndarray) -> np.ndarray:
+    helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(axis, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    return np.stack([e1, e2])
+
+
+def fit_object_frame(
+    points: np.ndarray | PointCloud,
+    normals: np.ndarray | None = None,
+    *,
+    frame: str = "cam",
+    up_hint: np.ndarray | None = None,
+    min_points: int = 30,
+    max_planarity: float = 0.25,
+    max_circle_rms_ratio: float = 0.15,
+    min_normal_spread: float = 0.05,
+) -> ObjectGeometry:
+    """Centroid, principal axis, radius and height of an object from its visible points.
+
+    Args:
+        points: (N, 3) metres or a :class:`PointCloud` (its normals and frame are used).
+        normals: (N, 3) unit normals toward the camera; estimated by k-NN when missing.
+        frame: frame of the points (ignored for a PointCloud, which carries its own).
+        up_hint: (3,) direction the axis should point along (e.g. the table normal in
+            this frame); without it the axis is oriented toward −y (image up), which is
+            "up" for a camera looking down at a bench.
+        min_points: fewer points raise (an object this small in the image cannot be
+            grasped safely).
+        max_planarity, max_circle_rms_ratio, min_normal_spread: thresholds of the
+            revolution fit (see :func:`axis_from_normals`); beyond them PCA is used.
+
+    Raises:
+        InputError: too few points, NaN points, mismatched normals.
+    """
+    if isinstance(points, PointCloud):
+        cloud = points
+    else:
+        cloud = PointCloud(points, normals, frame)
+    pts = cloud.points
+    if len(pts) < min_points:
+        raise InputError(
+            f"object cloud has {len(pts)} points, need at least {min_points}; "
+            "the object is too small or its depth is missing — complete the depth first"
+        )
+    n = cloud.normals if cloud.normals is not None else knn_normals(pts, k=min(16, len(pts))).astype(np.float64)
+    up = np.array([0.0, -1.0, 0.0]) if up_hint is None else np.asarray(up_hint, dtype=np.float64)
+    if up.shape != (3,) or not np.all(np.isfinite(up)) or np.linalg.norm(up) < 1e-9:
+        raise InputError(f"up_hint must be a non-zero 3-vector, got {up_hint!r}")
+    up = up / np.linalg.norm(up)
+
+    axis, planarity, spread = axis_from_normals(n)
+    method: Literal["normals", "pca"] = "normals"
+    rms = float("nan")
+    if axis @ up < 0:
+        axis = -axis
+    cross = _orthonormal_pair(axis)
+    along = pts @ axis
+    xy = pts @ cross.T
+    centre2, radius, rms = fit_circle(xy)
+    # a visible arc of ~25 degrees or more spreads the normals enough to define the axis
+    if (
+        planarity > max_planarity
+        or spread < min_normal_spread
+        or not np.isfinite(radius)
+        or radius <= 0
+        or rms > max_circle_rms_ratio * radius
+    ):
+        method = "pca"
+        _mean, axes, _ = pca_frame(pts)
+        axis = axes[0]  # the paper's PCA principal axis: direction of largest spread
+        if axis @ up < 0:
+            axis = -axis
+        cross = _orthonormal_pair(axis)
+        along = pts @ axis
+        xy = pts @ cross.T
+        centre2 = xy.mean(axis=0)
+        spans = xy.max(axis=0) - xy.min(axis=0)
+        radius = float(spans.max() / 2.0)
+        rms = float("nan")
+    lo, hi = float(along.min()), float(along.max())
+    centroid = axis * (lo + hi) / 2.0 + cross.T @ centre2
+    # cross extents measured along the two cross directions of the point spread
+    xy_c = xy - centre2
+    _, cross_axes2, _ = pca_frame(np.column_stack([xy_c, np.zeros(len(xy_c))]))
+    cross_dirs = cross_axes2[:2, :2] @ cross
+    ext_cross = [float(np.ptp(pts @ d)) for d in cross_dirs]
+    if method == "normals":
+        ext_cross = [max(e, 2 * radius) for e in ext_cross]
+    return ObjectGeometry(
+        centroid=centroid,
+        axis=axis,
+        radius=float(radius),
+        height=hi - lo,
+        extents=np.array([hi - lo, *ext_cross]),
+        frame=cloud.frame,
+        axis_method=method,
+        circle_rms_m=rms,
+        n_points=len(pts),
+        cross_axes=cross_dirs,
+    )

@@ -1,0 +1,109 @@
+"""Back-projection of depth images and projection of points.
+
+Convention
+----------
+OpenCV camera frame (x right, y down, z forward), metres. Pixel ``(u, v)`` is
+column ``u`` and row ``v`` with its centre at integer coordinates; depth is planar
+``z`` (not ray length), so pixel ``(u, v)`` with depth ``z`` back-projects to
+``((u - cx) z / fx, (v - cy) z / fy, z)``. Depth 0 = missing.
+
+>>> import numpy as np
+>>> from transgrasp.core.camera import CameraIntrinsics
+>>> K = CameraIntrinsics(fx=100.0, fy=100.0, cx=2.0, cy=1.0, width=5, height=3)
+>>> d = np.full((3, 5), 0.5, np.float32)
+>>> backproject(d, K, organized=True)[1, 2].tolist()
+[0.0, 0.0, 0.5]
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from transgrasp.core.camera import CameraIntrinsics
+from transgrasp.core.errors import InputError
+from transgrasp.core.frame import validate_depth_m
+
+__all__ = ["backproject", "check_mask", "pixel_grid", "project"]
+
+
+def pixel_grid(height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(u, v)`` float64 arrays of shape (H, W): column and row index of each pixel centre."""
+    v, u = np.mgrid[0:height, 0:width].astype(np.float64)
+    return u, v
+
+
+def check_mask(mask: np.ndarray | None, shape: tuple[int, int], name: str = "mask") -> np.ndarray | None:
+    """Validate an (H, W) bool mask against an image shape; ``None`` passes through."""
+    if mask is None:
+        return None
+    mask = np.asarray(mask)
+    if mask.shape != shape:
+        raise InputError(f"{name} has shape {mask.shape} but the image is {shape}")
+    if mask.dtype != bool:
+        raise InputError(f"{name} must be bool, got {mask.dtype}; use mask > 0 for an id or soft mask")
+    return mask
+
+
+def backproject(
+    depth_m: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    mask: np.ndarray | None = None,
+    organized: bool = False,
+) -> np.ndarray:
+    """Depth image -> camera-frame points.
+
+    Args:
+        depth_m: (H, W) float32 metres, 0 = missing.
+        intrinsics: the depth image's intrinsics (same size).
+        mask: optional (H, W) bool; only these pixels are returned (flat) or kept (organised).
+        organized: ``True`` returns an (H, W, 3) float32 array with NaN where depth is
+            missing or outside ``mask``; ``False`` returns (N, 3) float32 of the valid pixels
+            in row-major order.
+
+    Raises:
+        InputError: bad depth (see :func:`validate_depth_m`), size mismatch with the
+            intrinsics, a non-bool mask, or a mask that selects no valid depth
+            (flat output only: an empty object cloud is a user-visible problem).
+    """
+    depth, _ = validate_depth_m(depth_m)
+    if depth.shape != intrinsics.shape:
+        raise InputError(
+            f"depth is {depth.shape[1]}x{depth.shape[0]} but intrinsics are for "
+            f"{intrinsics.width}x{intrinsics.height}; scale the intrinsics with .scaled()"
+        )
+    mask = check_mask(mask, depth.shape)
+    u, v = pixel_grid(*depth.shape)
+    z = depth.astype(np.float64)
+    x = (u - intrinsics.cx) * z / intrinsics.fx
+    y = (v - intrinsics.cy) * z / intrinsics.fy
+    pts = np.stack([x, y, z], axis=-1)
+    valid = z > 0
+    if mask is not None:
+        valid &= mask
+    if organized:
+        out = pts.astype(np.float32)
+        out[~valid] = np.nan
+        return out
+    if mask is not None and not valid.any():
+        raise InputError(
+            f"the mask selects {int(mask.sum())} pixels but none has valid depth; "
+            "complete the depth first or check that mask and depth are registered"
+        )
+    return pts[valid].astype(np.float32)
+
+
+def project(points_cam: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+    """Camera-frame points (N, 3) -> pixel coordinates (N, 2) ``(u, v)`` float64.
+
+    Points with ``z <= 0`` (behind the camera) project to NaN.
+    """
+    pts = np.asarray(points_cam, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise InputError(f"points must be (N, 3), got {pts.shape}")
+    z = pts[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = intrinsics.fx * pts[:, 0] / z + intrinsics.cx
+        v = intrinsics.fy * pts[:, 1] / z + intrinsics.cy
+    uv = np.stack([u, v], axis=1)
+    uv[z <= 0] = np.nan
+    return uv

@@ -1,0 +1,63 @@
+import numpy as np
+import pytest
+from scipy.io import savemat
+
+from transgrasp.core import InputError
+from transgrasp.core import io as tio
+
+
+def test_depth_png_round_trip(tmp_path):
+    d = np.array([[0.0, 0.5004], [1.2344, 3.0]], np.float32)
+    tio.write_depth_png(tmp_path / "d.png", d, depth_scale=1000)
+    back = tio.read_depth_png(tmp_path / "d.png", depth_scale=1000)
+    # 1 mm quantisation, 0 stays 0
+    np.testing.assert_allclose(back, [[0.0, 0.500], [1.234, 3.0]], atol=1e-6)
+    assert back[0, 0] == 0
+    with pytest.raises(InputError, match="does not fit uint16"):
+        tio.write_depth_png(tmp_path / "e.png", np.full((2, 2), 70.0, np.float32) / 10, depth_scale=10000)
+
+
+def test_read_depth_units(tmp_path):
+    raw = np.array([[0, 750], [1000, 2000]], np.uint16)
+    tio.cv2().imwrite(str(tmp_path / "raw.png"), raw)
+    np.testing.assert_allclose(tio.read_depth(tmp_path / "raw.png"), raw / 1000.0)
+    np.testing.assert_allclose(tio.read_depth(tmp_path / "raw.png", depth_scale=4000), raw / 4000.0)
+    with pytest.raises(InputError, match="either depth_scale or depth_unit"):
+        tio.read_depth(tmp_path / "raw.png", depth_scale=1000, depth_unit="mm")
+
+
+def test_exr_round_trip(tmp_path):
+    d = np.array([[0.0, 0.25], [0.5, 1.75]], np.float32)
+    tio.write_depth_exr(tmp_path / "d.exr", d)
+    np.testing.assert_array_equal(tio.read_depth(tmp_path / "d.exr"), d)
+
+
+def test_graspnet_factor_depth(tmp_path):
+    savemat(tmp_path / "m.mat", {"factor_depth": np.array([[1000.0]]), "intrinsic_matrix": np.eye(3)})
+    assert tio.read_graspnet_factor_depth(tmp_path / "m.mat") == 1000.0
+
+
+def test_rgb_round_trip_and_errors(tmp_path, rng):
+    img = rng.integers(0, 255, size=(4, 5, 3), dtype=np.uint8)
+    tio.write_rgb(tmp_path / "a.png", img)
+    np.testing.assert_array_equal(tio.read_rgb(tmp_path / "a.png"), img)
+    (tmp_path / "bad.png").write_bytes(b"not a png")
+    with pytest.raises(InputError, match="cannot decode"):
+        tio.read_rgb(tmp_path / "bad.png")
+    with pytest.raises(InputError, match="not found"):
+        tio.read_rgb(tmp_path / "none.png")
+
+
+def test_atomic_write_leaves_nothing_on_failure(tmp_path):
+    target = tmp_path / "out.json"
+    target.write_text("old")
+    with pytest.raises(RuntimeError), tio.atomic_path(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("crash mid-write")
+    assert target.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.json"]
+    with pytest.raises(InputError, match="does not exist"):
+        tio.atomic_save_json(tmp_path / "no" / "x.json", {})
+    with pytest.raises(ValueError):
+        tio.atomic_save_json(target, {"x": float("nan")})
+    assert target.read_text() == "old"
