@@ -130,12 +130,21 @@ def pca_frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def axis_from_normals(
-    normals: np.ndarray, cap_cos: float = np.cos(np.deg2rad(30.0))
+    normals: np.ndarray,
+    cap_cos: float = np.cos(np.deg2rad(30.0)),
+    initial_axis: np.ndarray | None = None,
+    iterations: int = 4,
+    wall_sin: float = np.sin(np.deg2rad(20.0)),
 ) -> tuple[np.ndarray, float, float]:
     """Direction most orthogonal to a set of normals: smallest eigenvector of ``Σ n nᵀ``.
 
-    One refinement pass drops normals within 30° of the first estimate (rims, bottoms,
-    lids: "cap" normals parallel to the axis) and solves again.
+    Normals within 30° of the current estimate are "cap" normals (rims, bottoms, lids,
+    the inside bottom of an open vessel seen from above): they are parallel to the axis
+    and would tilt the estimate, so each pass drops them and solves again. With
+    ``initial_axis`` (e.g. the table normal for upright vessels) the first pass already
+    drops them; without it the first estimate uses every normal. Later passes keep only
+    "wall" normals, within ``asin(wall_sin)`` (20°) of orthogonal to the estimate, so the
+    blended normals at a rim do not tilt the axis.
 
     Returns:
         ``(axis (3,), planarity, spread)``: planarity = smallest / middle eigenvalue
@@ -143,18 +152,25 @@ def axis_from_normals(
         spread = middle / largest eigenvalue (≈ 0 when all normals are parallel, as on a
         flat face, where the "axis" is not determined).
     """
-    n = np.asarray(normals, dtype=np.float64)
-    axis = np.array([0.0, 0.0, 1.0])
+    all_n = np.asarray(normals, dtype=np.float64)
+    n = all_n
+    axis = None if initial_axis is None else np.asarray(initial_axis, dtype=np.float64) / np.linalg.norm(initial_axis)
     planarity, spread = 1.0, 0.0
-    for _ in range(2):
+    for it in range(iterations):
+        if axis is not None:
+            limit = cap_cos if it == 0 else wall_sin
+            keep = np.abs(all_n @ axis) < limit
+            if keep.sum() >= 10:
+                n = all_n[keep]
         vals, vecs = np.linalg.eigh(n.T @ n)
-        axis = vecs[:, 0]
+        new_axis = vecs[:, 0]
         planarity = float(vals[0] / max(vals[1], 1e-12))
         spread = float(vals[1] / max(vals[2], 1e-12))
-        keep = np.abs(n @ axis) < cap_cos
-        if keep.sum() < 10 or keep.all():
+        converged = axis is not None and abs(float(new_axis @ axis)) > np.cos(np.deg2rad(0.5))
+        axis = new_axis
+        if converged:
             break
-        n = n[keep]
+    assert axis is not None  # the loop runs at least once
     return axis, planarity, spread
 
 
@@ -223,7 +239,7 @@ def fit_object_frame(
         raise InputError(f"up_hint must be a non-zero 3-vector, got {up_hint!r}")
     up = up / np.linalg.norm(up)
 
-    axis, planarity, spread = axis_from_normals(n)
+    axis, planarity, spread = axis_from_normals(n, initial_axis=None if up_hint is None else up)
     method: Literal["normals", "pca"] = "normals"
     rms = float("nan")
     if axis @ up < 0:
@@ -231,7 +247,10 @@ def fit_object_frame(
     cross = _orthonormal_pair(axis)
     along = pts @ axis
     xy = pts @ cross.T
-    centre2, radius, rms = fit_circle(xy)
+    # the circle is fitted to wall points only: cap points (a top rim, a lid, the inside
+    # bottom) fill the cross-section's interior and would shrink the radius
+    wall = np.abs(n @ axis) < np.sin(np.deg2rad(20.0))
+    centre2, radius, rms = fit_circle(xy[wall] if wall.sum() >= 10 else xy)
     # a visible arc of ~25 degrees or more spreads the normals enough to define the axis
     if (
         planarity > max_planarity

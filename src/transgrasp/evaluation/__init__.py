@@ -1,0 +1,43 @@
+"""Metrics: detection (AP, Boundary IoU AP, Boundary F), depth and normals, grasp quality, trial rates.
+
+Submodules are imported on first use so ``import transgrasp.evaluation`` stays light:
+``det_metrics`` (pycocotools), ``depth_metrics`` (numpy), and the grasp/trial modules of their rooms.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__all__ = [
+    "boundary_f",
+    "boundary_iou",
+    "coco_ap",
+    "depth_errors",
+    "evaluate_depth",
+    "evaluate_detections",
+    "evaluate_normals",
+    "mask_to_boundary",
+    "normal_errors",
+    "normal_errors_from_depth",
+]
+
+_LAZY = {
+    "boundary_f": "det_metrics",
+    "boundary_iou": "det_metrics",
+    "coco_ap": "det_metrics",
+    "evaluate_detections": "det_metrics",
+    "mask_to_boundary": "det_metrics",
+    "depth_errors": "depth_metrics",
+    "evaluate_depth": "depth_metrics",
+    "evaluate_normals": "depth_metrics",
+    "normal_errors": "depth_metrics",
+    "normal_errors_from_depth": "depth_metrics",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        module = importlib.import_module(f"transgrasp.evaluation.{_LAZY[name]}")
+        return getattr(module, name)
+    raise AttributeError(f"module 'transgrasp.evaluation' has no attribute {name!r}")

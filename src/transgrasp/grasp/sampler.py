@@ -1,0 +1,324 @@
+"""Antipodal 6-DoF parallel-jaw candidates on an object's point cloud (Dex-Net / GPD spirit).
+
+The sampler is our stand-in for a pre-trained 6-DoF network (GraspNet-1Billion): it
+proposes many collision-free, antipodal grasps and gives each a *task-agnostic* raw score
+(antipodality + how much of the object sits between the pads). Like GraspNet's visual
+confidence it has no notion of the vessel's axis or centre of mass, so on its own it does
+not prefer upright, centred grasps — the failure mode the refiner corrects.
+
+Procedure (vectorised over all rays/candidates):
+1. draw ``n_seeds`` surface points ``p1`` with outward normals ``n1``;
+2. per seed, closing directions ``d`` inside the friction cone around ``−n1``;
+3. ray search along ``p1 + s d``, ``s ≤ stroke``: scipy ``cKDTree`` nearest-point queries at
+   steps of ``ray_radius_m``; the opposite contact ``p2`` is the farthest hit whose outward
+   normal lies inside the friction cone around ``d`` (the outer surface a closing pad meets first);
+4. centre ``(p1 + p2)/2``, closing axis ``d``; sweep ``n_approaches`` approach directions
+   around it (keeping those that come from the camera's side); push each to its contact
+   depth: as deep as the palm allows, ``palm_margin_m`` short of the object's nearest
+   point in the palm's footprint (fingertips ``depth = finger_length − that distance``);
+5. reject width > stroke and grasps with fewer than ``min_points_between`` object points in
+   the jaws, score the rest, and test collisions of fingers and palm with the scene cloud and the
+   table plane in raw-score order until ``max_candidates`` collision-free ones are found.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from transgrasp.core.errors import FrameMismatchError, InputError
+from transgrasp.core.grasp import GraspGroup
+from transgrasp.geometry import ObjectGeometry, PointCloud, fit_object_frame
+from transgrasp.grasp.contacts import jaw_contacts, revolution_contact_cloud
+from transgrasp.grasp.gripper import GripperConfig, TablePlane, grasp_local_points, gripper_collisions
+
+__all__ = [
+    "AntipodalSampler",
+    "SamplerConfig",
+    "check_object_cloud",
+    "contact_depths",
+    "sample_antipodal_grasps",
+    "voxel_downsample",
+]
+
+
+@dataclass
+class SamplerConfig:
+    """Antipodal sampler settings."""
+
+    n_seeds: int = 256
+    """Surface points drawn as first contacts."""
+    n_closing_per_seed: int = 2
+    """Closing directions per seed (the first is exactly −normal, the rest random inside the cone)."""
+    n_approaches: int = 12
+    """Approach directions swept around each closing axis (uniform in angle)."""
+    depth_range_m: tuple[float, float] = (0.005, 0.04)
+    """Allowed fingertip depth beyond the grasp centre (graspnetAPI ``depth``); see ``palm_margin_m``."""
+    palm_margin_m: float = 0.005
+    """Each candidate is pushed in until the palm is this far from the object (its contact depth)."""
+    friction_mu: float = 0.5
+    """Friction coefficient of the sampling cone (the scoring μ; the simulator uses 0.8 for rubber on glass)."""
+    cone_fraction: float = 0.8
+    """Closing directions are drawn within this fraction of the friction-cone half-angle."""
+    ray_radius_m: float = 0.003
+    """Ray search tube radius and step along the ray."""
+    max_view_angle_deg: float = 90.0
+    """Keep approaches within this angle of the camera ray to the grasp centre (90 = camera side)."""
+    min_points_between: int = 5
+    """Object points needed between the pads."""
+    saturation_points: int = 60
+    """Points between the pads at which the raw 'fill' term saturates at 1."""
+    voxel_m: float = 0.003
+    """Voxel size the object cloud is thinned to (0 = keep all)."""
+    collision_voxel_m: float = 0.003
+    """Voxel size of the scene cloud for collision tests (well below the 10 mm finger thickness)."""
+    max_candidates: int = 1000
+    """Keep at most this many candidates, highest raw score first."""
+    max_evaluated: int = 3000
+    """At most this many swept poses get contacts and a raw score (a seeded random subset beyond), bounding the cost."""
+    table_clearance_m: float = 0.002
+    """Box corners closer than this to the table collide."""
+    complete_by_symmetry: bool = True
+    """With a surface-of-revolution ``geometry`` (``axis_method == "normals"``), sample on the visible points plus
+    their 180° rotation about the axis with radial normals — the shape prior a learned 6-DoF network has of the
+    unseen back. The raw score stays task-agnostic (it never looks at the axis or the centre of mass)."""
+    seed: int = 0
+    """Random seed; the same seed gives the same candidates."""
+    gripper: GripperConfig = field(default_factory=GripperConfig)
+    """The gripper whose geometry candidates must fit."""
+
+
+def check_object_cloud(cloud: PointCloud, name: str = "object cloud", min_points: int = 10) -> None:
+    """Raise a clear :class:`InputError` for an unusable object cloud."""
+    if not isinstance(cloud, PointCloud):
+        raise InputError(f"{name} must be a transgrasp.geometry.PointCloud, got {type(cloud).__name__}")
+    if len(cloud) < min_points:
+        raise InputError(
+            f"{name} has {len(cloud)} points, need at least {min_points}; the object's depth is missing "
+            "or its mask is empty — complete the depth or check the segmentation"
+        )
+    if cloud.normals is None:
+        raise InputError(f"{name} has no normals; use cloud.with_knn_normals() (or transgrasp.geometry.knn_normals)")
+
+
+def voxel_downsample(
+    points: np.ndarray, normals: np.ndarray | None, voxel_m: float
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """One point per occupied voxel (the first in input order) — deterministic thinning."""
+    if voxel_m <= 0 or len(points) == 0:
+        return points, normals
+    keys = np.floor(points / voxel_m).astype(np.int64)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    first = np.sort(first)
+    return points[first], (None if normals is None else normals[first])
+
+
+def _perpendicular_basis(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    helper = np.where(np.abs(d[:, :1]) < 0.9, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    u = np.cross(d, helper)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    return u, np.cross(d, u)
+
+
+def sample_antipodal_grasps(
+    cloud: PointCloud,
+    cfg: SamplerConfig | None = None,
+    *,
+    scene_points: np.ndarray | None = None,
+    table: TablePlane | None = None,
+    object_id: int = -1,
+    geometry: ObjectGeometry | None = None,
+) -> GraspGroup:
+    """Antipodal candidates on one object, raw task-agnostic score in the score column.
+
+    Args:
+        cloud: the object's points and outward (camera-facing) unit normals, frame "cam".
+        cfg: sampler settings (defaults if None).
+        scene_points: (P, 3) the whole scene in the cloud's frame, for collisions (the object
+            cloud alone when None).
+        table: the support plane in the cloud's frame, or None.
+        object_id: written to every candidate's ``object_id`` column.
+        geometry: the object's fitted frame for ``cfg.complete_by_symmetry`` (fitted here when None).
+
+    Returns:
+        GraspGroup (frame of the cloud), sorted by raw score, at most ``cfg.max_candidates``;
+        empty when nothing fits (the caller decides whether that is a refusal).
+    """
+    cfg = cfg or SamplerConfig()
+    check_object_cloud(cloud)
+    if table is not None and table.frame != cloud.frame:
+        raise FrameMismatchError(f"table plane is in {table.frame!r} but the cloud is in {cloud.frame!r}")
+    if cfg.n_seeds < 1 or cfg.n_closing_per_seed < 1 or cfg.n_approaches < 1:
+        raise InputError("SamplerConfig n_seeds, n_closing_per_seed and n_approaches must be >= 1")
+    if not 0 <= cfg.depth_range_m[0] <= cfg.depth_range_m[1]:
+        raise InputError(f"SamplerConfig.depth_range_m must be (lo, hi) with 0 <= lo <= hi, got {cfg.depth_range_m}")
+    g = cfg.gripper
+    rng = np.random.default_rng(cfg.seed)
+    assert cloud.normals is not None  # checked above; narrows the type
+    pts, nrm = voxel_downsample(cloud.points, cloud.normals, cfg.voxel_m)
+    assert nrm is not None
+    nrm = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
+    n_visible = len(pts)
+    if geometry is not None and geometry.frame != cloud.frame:
+        raise FrameMismatchError(f"geometry is in {geometry.frame!r} but the cloud is in {cloud.frame!r}")
+    if cfg.complete_by_symmetry and geometry is None:
+        try:
+            geometry = fit_object_frame(cloud, up_hint=None if table is None else table.normal)
+        except InputError:
+            geometry = None  # too few points for a frame: sample on the visible points only
+    if cfg.complete_by_symmetry and geometry is not None and geometry.axis_method == "normals":
+        pts, nrm = revolution_contact_cloud(pts, np.asarray(geometry.centroid), np.asarray(geometry.axis))
+    scene = pts if scene_points is None else np.asarray(scene_points, dtype=np.float64).reshape(-1, 3)
+    if not np.all(np.isfinite(scene)):
+        raise InputError("scene_points contain NaN/inf; drop invalid pixels before sampling")
+    if scene_points is not None and len(pts) > n_visible:
+        scene = np.concatenate([scene, pts[n_visible:]])
+    if table is not None:  # the plane test covers the table; its points would only cost time
+        scene = scene[table.height_of(scene) > cfg.table_clearance_m]
+    scene, _ = voxel_downsample(scene, None, cfg.collision_voxel_m)
+    # crop the scene to where a gripper around this object can reach
+    reach = np.linalg.norm(pts.max(0) - pts.min(0)) / 2 + g.finger_length_m + g.palm_depth_m + g.palm_width_m / 2
+    scene = scene[np.linalg.norm(scene - pts.mean(0), axis=1) < reach]
+
+    # 1-2: seeds and closing directions inside the cone around the inward normal
+    seeds = rng.choice(len(pts), size=min(cfg.n_seeds, len(pts)), replace=False)
+    p1 = np.repeat(pts[seeds], cfg.n_closing_per_seed, axis=0)
+    inward = -np.repeat(nrm[seeds], cfg.n_closing_per_seed, axis=0)
+    u, v = _perpendicular_basis(inward)
+    tilt = rng.uniform(0.0, cfg.cone_fraction * np.arctan(cfg.friction_mu), len(p1))
+    tilt[:: cfg.n_closing_per_seed] = 0.0
+    phase = rng.uniform(0.0, 2 * np.pi, len(p1))
+    d = np.cos(tilt)[:, None] * inward + np.sin(tilt)[:, None] * (
+        np.cos(phase)[:, None] * u + np.sin(phase)[:, None] * v
+    )
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+
+    # 3: ray search for the opposite contact
+    tree = cKDTree(pts)
+    steps = np.arange(cfg.ray_radius_m, g.stroke_m + 1e-9, cfg.ray_radius_m)
+    samples = p1[:, None, :] + steps[None, :, None] * d[:, None, :]
+    dist, idx = tree.query(samples.reshape(-1, 3), k=1, distance_upper_bound=cfg.ray_radius_m)
+    dist = dist.reshape(len(p1), len(steps))
+    idx = idx.reshape(len(p1), len(steps))
+    hit = np.isfinite(dist)
+    safe_idx = np.where(hit, idx, 0)
+    # the far contact must be antipodal too: its outward normal within the friction cone of +d
+    hit &= np.einsum("rsi,ri->rs", nrm[safe_idx], d) >= np.cos(np.arctan(cfg.friction_mu))
+    has = hit.any(axis=1)
+    last = len(steps) - 1 - np.argmax(hit[:, ::-1], axis=1)
+    p2 = pts[safe_idx[np.arange(len(p1)), last]]
+    span = np.einsum("ri,ri->r", p2 - p1, d)
+    ray_ok = has & (span > 2 * cfg.ray_radius_m)
+    p1, p2, d, span = p1[ray_ok], p2[ray_ok], d[ray_ok], span[ray_ok]
+    widths = span + 2 * g.clearance_m
+    ok_w = (widths <= g.stroke_m) & (widths >= g.min_width_m)
+    p1, p2, d, widths = p1[ok_w], p2[ok_w], d[ok_w], widths[ok_w]
+    if len(p1) == 0:
+        return GraspGroup(frame=cloud.frame)
+
+    # 4: approach sweep around each closing axis, depths
+    centres = (p1 + p2) / 2
+    u, v = _perpendicular_basis(d)
+    phis = 2 * np.pi * np.arange(cfg.n_approaches) / cfg.n_approaches
+    a = np.cos(phis)[None, :, None] * u[:, None, :] + np.sin(phis)[None, :, None] * v[:, None, :]  # (R, A, 3)
+    a = a.reshape(-1, 3)
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    y = np.repeat(d, cfg.n_approaches, axis=0)
+    c = np.repeat(centres, cfg.n_approaches, axis=0)
+    w = np.repeat(widths, cfg.n_approaches)
+    view = c / np.maximum(np.linalg.norm(c, axis=1, keepdims=True), 1e-9)
+    fwd = np.einsum("ni,ni->n", a, view) >= np.cos(np.deg2rad(cfg.max_view_angle_deg)) - 1e-9
+    a, y, c, w = a[fwd], y[fwd], c[fwd], w[fwd]
+    if len(a) > cfg.max_evaluated:
+        pick = np.sort(rng.choice(len(a), size=cfg.max_evaluated, replace=False))
+        a, y, c, w = a[pick], y[pick], c[pick], w[pick]
+    R = np.stack([a, y, np.cross(a, y)], axis=2)
+    depths = contact_depths(pts, R, c, w, g, cfg.depth_range_m, cfg.palm_margin_m, table)
+
+    # 5: contacts and raw score (object only), then collisions in raw-score order until enough are free
+    con = jaw_contacts(pts, nrm, R, c, w, depths, g)
+    good = con.valid & (con.n_between >= cfg.min_points_between)
+    if not np.any(good):
+        return GraspGroup(frame=cloud.frame)
+    R, c, w, depths = R[good], c[good], w[good], depths[good]
+    normals = con.normals[good]
+    closing = R[:, :, 1]
+    antipodality = np.clip(
+        np.minimum(np.einsum("ni,ni->n", normals[:, 0], -closing), np.einsum("ni,ni->n", normals[:, 1], closing)), 0, 1
+    )
+    fill = np.clip(con.n_between[good] / cfg.saturation_points, 0.0, 1.0)
+    raw = 0.5 * antipodality + 0.5 * fill
+    order = np.argsort(-raw, kind="stable")
+    free_parts: list[np.ndarray] = []
+    n_free = 0
+    for start in range(0, len(order), 256):
+        batch = order[start: start + 256]
+        coll, _, _ = gripper_collisions(scene, R[batch], c[batch], w[batch], depths[batch], g, table,
+                                        table_clearance_m=cfg.table_clearance_m,
+                                        margin_m=0.5 * np.sqrt(3) * cfg.collision_voxel_m)
+        free_parts.append(batch[~coll])
+        n_free += int((~coll).sum())
+        if n_free >= cfg.max_candidates:
+            break
+    sel = np.concatenate(free_parts)[: cfg.max_candidates] if free_parts else np.zeros(0, dtype=np.int64)
+    return GraspGroup.from_poses(
+        R[sel], c[sel], widths_m=w[sel], scores=raw[sel], heights_m=g.finger_width_m, depths_m=depths[sel],
+        object_ids=object_id, frame=cloud.frame, check=False,
+    )
+
+
+def contact_depths(
+    points: np.ndarray,
+    rotations: np.ndarray,
+    translations: np.ndarray,
+    widths_m: np.ndarray,
+    gripper: GripperConfig,
+    depth_range_m: tuple[float, float],
+    palm_margin_m: float,
+    table: TablePlane | None = None,
+    table_margin_m: float = 0.004,
+) -> np.ndarray:
+    """(N,) fingertip depth that brings the palm ``palm_margin_m`` short of the object.
+
+    The object's farthest point toward the gripper (``−q_x``) inside the palm's footprint
+    (``|q_y| ≤ palm_width/2``, ``|q_z| ≤ palm_height/2``) fixes how far the finger roots
+    may come: ``depth = finger_length − extent − margin``. With a table, a downward approach
+    also stops with the fingertips' lowest corner ``table_margin_m`` above the plane (a lying
+    vessel grasped from above). Clipped to ``depth_range_m``.
+    """
+    n = rotations.shape[0]
+    extent = np.zeros(n)
+    for sl, q in grasp_local_points(points, rotations, translations):
+        foot = (np.abs(q[..., 1]) <= gripper.palm_width_m / 2) & (np.abs(q[..., 2]) <= gripper.palm_height_m / 2)
+        extent[sl] = np.maximum(np.where(foot, -q[..., 0], 0.0).max(axis=1), 0.0)
+    depth = gripper.finger_length_m - extent - palm_margin_m
+    if table is not None and n:
+        up = table.normal
+        down_rate = -(rotations[:, :, 0] @ up)  # height lost per metre of depth
+        y_reach = np.abs(rotations[:, :, 1] @ up) * (np.asarray(widths_m) / 2 + gripper.finger_thickness_m)
+        z_reach = np.abs(rotations[:, :, 2] @ up) * gripper.finger_width_m / 2
+        room = table.height_of(translations) - y_reach - z_reach - table_margin_m
+        limit = np.where(down_rate > 1e-6, room / np.maximum(down_rate, 1e-6), np.inf)
+        depth = np.minimum(depth, limit)
+    return np.clip(depth, depth_range_m[0], depth_range_m[1])
+
+
+class AntipodalSampler:
+    """Holds a :class:`SamplerConfig`; ``sampler(cloud, scene_points=..., table=...)`` samples."""
+
+    def __init__(self, cfg: SamplerConfig | None = None) -> None:
+        self.cfg = cfg or SamplerConfig()
+
+    def __call__(
+        self,
+        cloud: PointCloud,
+        *,
+        scene_points: np.ndarray | None = None,
+        table: TablePlane | None = None,
+        object_id: int = -1,
+        geometry: ObjectGeometry | None = None,
+    ) -> GraspGroup:
+        return sample_antipodal_grasps(cloud, self.cfg, scene_points=scene_points, table=table, object_id=object_id,
+                                       geometry=geometry)

@@ -1,0 +1,488 @@
+"""The end-to-end pipeline: one RGB-D frame in, a safe grasp (or a reasoned refusal) and a plan out.
+
+Stages (each timed, each swappable through :class:`PipelineConfig`):
+
+1. **segmentation** — TransGraspNet-Det (``"network"``) or instances the caller gives
+   (``"given"``, e.g. ground truth) → :class:`~transgrasp.core.instances.Instances`.
+2. **depth** — TransGraspNet-Depth (``"network"``), the classical fill of holes inside the
+   masks (``"classical"``), the raw sensor depth (``"raw"``) or a depth the caller gives
+   (``"given"``, e.g. ground truth) → completed depth (H, W) metres.
+3. **geometry** — per instance: back-projection inside the (eroded) mask, normals, the
+   object frame (:func:`~transgrasp.geometry.fit_object_frame`) and the table plane.
+4. **candidates** — the antipodal sampler (``"sampler"``) or grasps the caller gives
+   (``"given"``: graspnetAPI / Contact-GraspNet output converted by the adapters).
+5. **refine** — S_raw … S_Q, S_final and the safety gates → the chosen grasp or a Refusal.
+6. **plan** — with ``frame.T_base_cam``: the pick-transport-place plan (ruckig) with its
+   slosh check; without it the plan is skipped and the result says so.
+
+Frames of any resolution go in; the networks run at their own input size and every
+image output comes back at the input resolution.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from transgrasp.core.errors import CheckpointError, InputError
+from transgrasp.core.frame import RGBDFrame
+from transgrasp.core.grasp import Grasp, GraspGroup
+from transgrasp.core.instances import Instances
+from transgrasp.execution.config import ExecutionConfig
+from transgrasp.geometry import ObjectGeometry, PointCloud, backproject, fit_object_frame, normals_from_depth
+from transgrasp.grasp import (
+    RefineConfig,
+    Refusal,
+    SamplerConfig,
+    ScoredGrasps,
+    TablePlane,
+    sample_antipodal_grasps,
+    score_grasps,
+)
+
+__all__ = ["SHIPPED_DEPTH_WEIGHTS", "ObjectResult", "Pipeline", "PipelineConfig", "PipelineResult"]
+
+#: Folder of the depth-completion network shipped with the package (``model.safetensors`` + ``config.yaml``).
+SHIPPED_DEPTH_WEIGHTS = Path(__file__).resolve().parent / "assets" / "depth_lite"
+
+
+@dataclass
+class PipelineConfig:
+    """Which implementation runs each stage, and their settings."""
+
+    segmentation: Literal["network", "given"] = "network"
+    """'network': TransGraspNet-Det; 'given': Instances passed to the call (e.g. ground truth)."""
+    depth: Literal["network", "classical", "raw", "given"] = "network"
+    """'network': TransGraspNet-Depth; 'classical': IP-Basic-style fill inside the masks; 'raw': sensor depth as is;
+    'given': a depth passed to the call."""
+    candidates: Literal["sampler", "given"] = "sampler"
+    """'sampler': our antipodal sampler; 'given': a GraspGroup passed to the call (graspnetAPI/Contact-GraspNet)."""
+    transparent_labels_only: bool = False
+    """Skip instances whose label is 'distractor' (only when the segmenter knows label names)."""
+    mask_erosion_px: int = 2
+    """Erode each mask by this many pixels before back-projection so edge pixels of the background stay out."""
+    min_object_points: int = 60
+    """Objects with fewer valid 3-D points are reported as too small to grasp safely."""
+    max_scene_points: int = 20000
+    """Scene points used for collision checks (randomly subsampled, seeded)."""
+    normals: Literal["image", "knn"] = "image"
+    """Normals from depth-image differences ('image') or k-NN PCA on the object cloud ('knn')."""
+    sampler: SamplerConfig = field(default_factory=SamplerConfig)
+    """Antipodal sampler settings."""
+    refine: RefineConfig = field(default_factory=RefineConfig)
+    """Score weights, sigmas and safety gates."""
+    execution: ExecutionConfig = field(default_factory=ExecutionConfig)
+    """Motion limits, plan geometry and slosh settings."""
+    plan: bool = True
+    """Make the execution plan when the frame has T_base_cam."""
+    seed: int = 0
+    """Seed of every random choice in the pipeline."""
+
+
+@dataclass
+class ObjectResult:
+    """One detected object: its cloud, geometry, scored candidates and choice."""
+
+    index: int
+    """0-based instance index; its id in instances.png is index + 1."""
+    label: int
+    score: float
+    n_mask_pixels: int
+    cloud: PointCloud | None = None
+    geometry: ObjectGeometry | None = None
+    scored: ScoredGrasps | None = None
+    choice: Grasp | Refusal | None = None
+    skipped: str | None = None
+    """Why the object got no grasp analysis (too few points, ...), else None."""
+
+    @property
+    def chosen(self) -> Grasp | None:
+        return self.choice if isinstance(self.choice, Grasp) else None
+
+    def best_final_score(self) -> float:
+        if self.scored is None or self.chosen is None:
+            return -np.inf
+        return float(self.scored.components["final"][self.scored.order[0]])
+
+
+@dataclass
+class PipelineResult:
+    """Everything the pipeline computed for one frame (arrays at the input resolution)."""
+
+    frame: RGBDFrame
+    instances: Instances
+    depth_completed_m: np.ndarray
+    depth_source: str
+    objects: list[ObjectResult]
+    table: TablePlane | None
+    chosen_object: int | None
+    chosen: Grasp | None
+    refusal: Refusal | None
+    reasons: list[str]
+    plan: Any | None
+    timings_s: dict[str, float]
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def status(self) -> str:
+        return "ok" if self.chosen is not None else "refused"
+
+    @property
+    def edge_map(self) -> np.ndarray:
+        return self.instances.edge_map
+
+    def to_json(self, depth_scale: float = 1000.0, top_k: int = 20) -> dict[str, Any]:
+        """The ``result.json`` document (see the README: status, reasons, chosen, grasps, objects, timings_s)."""
+        chosen = None
+        if self.chosen is not None and self.chosen_object is not None:
+            obj = self.objects[self.chosen_object]
+            assert obj.scored is not None  # a chosen grasp always has its scores
+            rec = obj.scored.record(int(obj.scored.order[0]))
+            chosen = {**rec, "object_index": obj.index}
+        grasps: list[dict[str, Any]] = []
+        for obj in self.objects:
+            if obj.scored is not None:
+                grasps.extend({**r, "object_index": obj.index} for r in obj.scored.records(top_k))
+        grasps.sort(key=lambda r: -(r["components"].get("final") or -1.0))
+        objects = []
+        for obj in self.objects:
+            entry: dict[str, Any] = {
+                "index": obj.index,
+                "instance_id": obj.index + 1,
+                "label": obj.label,
+                "score": obj.score,
+                "n_mask_pixels": obj.n_mask_pixels,
+                "skipped": obj.skipped,
+            }
+            if obj.geometry is not None:
+                g = obj.geometry
+                entry.update(
+                    frame=g.frame,
+                    centroid_m=g.centroid.tolist(),
+                    axis=g.axis.tolist(),
+                    radius_m=g.radius,
+                    height_m=g.height,
+                    axis_method=g.axis_method,
+                )
+            if isinstance(obj.choice, Refusal):
+                entry["refusal"] = obj.choice.to_dict()
+            objects.append(entry)
+        doc: dict[str, Any] = {
+            "status": self.status,
+            "reasons": self.reasons if self.status == "refused" else [],
+            "chosen": chosen,
+            "grasps": grasps,
+            "objects": objects,
+            "depth_source": self.depth_source,
+            "depth_scale": depth_scale,
+            "image_size": list(self.frame.shape),
+            "timings_s": self.timings_s,
+            "notes": self.notes,
+        }
+        if self.plan is not None:
+            doc["plan"] = self.plan.to_dict()
+        return doc
+
+
+class _Timer:
+    def __init__(self) -> None:
+        self.timings: dict[str, float] = {}
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.timings[name] = self.timings.get(name, 0.0) + time.perf_counter() - t0
+
+
+class Pipeline:
+    """TransGraspNet end to end.
+
+    >>> pipe = Pipeline.from_pretrained()                   # doctest: +SKIP
+    >>> result = pipe(frame)                                # RGBDFrame -> PipelineResult
+    >>> result.status, result.chosen                         # doctest: +SKIP
+
+    Args:
+        config: stage choices and settings.
+        segmenter: callable ``rgb (H, W, 3) uint8 -> Instances`` (needed for segmentation='network').
+        completer: object with ``complete(rgb, depth_m, edge_map=, masks=) -> CompletionResult``
+            (needed for depth='network').
+    """
+
+    def __init__(self, config: PipelineConfig | None = None, *, segmenter: Any = None, completer: Any = None):
+        self.config = config or PipelineConfig()
+        if self.config.segmentation == "network" and segmenter is None:
+            raise InputError("segmentation='network' needs a segmenter; use Pipeline.from_pretrained() or pass one")
+        if self.config.depth == "network" and completer is None:
+            raise InputError("depth='network' needs a completer; use Pipeline.from_pretrained() or pass one")
+        self.segmenter = segmenter
+        self.completer = completer
+
+    @classmethod
+    def from_pretrained(
+        cls,
+        det_weights: str | Path | None = None,
+        depth_weights: str | Path | None = None,
+        config: PipelineConfig | None = None,
+        device: str = "cpu",
+    ) -> Pipeline:
+        """Load the shipped networks (or the runs/weights given) for the stages that use them."""
+        config = config or PipelineConfig()
+        segmenter = completer = None
+        if config.segmentation == "network":
+            from transgrasp.perception.inference import Segmenter
+
+            segmenter = Segmenter.from_pretrained(det_weights, device=device)
+        if config.depth == "network":
+            from transgrasp.depth.inference import Completer
+
+            if depth_weights is None:
+                depth_weights = SHIPPED_DEPTH_WEIGHTS
+                if not (depth_weights / "model.safetensors").is_file():
+                    raise CheckpointError(
+                        f"no shipped depth-completion weights in {depth_weights}; pass depth_weights= (CLI: "
+                        "--depth-weights RUN from `transgrasp train depth`) or use depth='classical' / 'raw'"
+                    )
+            completer = Completer.from_pretrained(depth_weights, device=device)
+        return cls(config, segmenter=segmenter, completer=completer)
+
+    # ---------------------------------------------------------------- stages
+    def _segment(self, frame: RGBDFrame, given: Instances | None) -> Instances:
+        if self.config.segmentation == "given":
+            if given is None:
+                raise InputError("segmentation='given' needs instances=... in the call")
+            if given.image_size != frame.shape:
+                raise InputError(f"given instances are {given.image_size} but the frame is {frame.shape}")
+            return given
+        return self.segmenter(frame.rgb)  # type: ignore[no-any-return]
+
+    def _complete(self, frame: RGBDFrame, inst: Instances, given: np.ndarray | None, notes: list[str]) -> np.ndarray:
+        mode = self.config.depth
+        if mode == "raw":
+            return frame.depth_m
+        if mode == "given":
+            if given is None:
+                raise InputError("depth='given' needs depth_m=... in the call")
+            depth = np.asarray(given, dtype=np.float32)
+            if depth.shape != frame.shape:
+                raise InputError(f"given depth is {depth.shape} but the frame is {frame.shape}")
+            return depth
+        masks = inst.masks if len(inst) else None
+        if mode == "classical":
+            from transgrasp.depth.classical import ClassicalCompleter
+
+            return ClassicalCompleter()(frame.rgb, frame.depth_m, masks=masks)
+        result = self.completer.complete(frame.rgb, frame.depth_m, edge_map=inst.edge_map, masks=masks)
+        notes.extend(result.notes)
+        return result.depth_m  # type: ignore[no-any-return]
+
+    def _object_cloud(
+        self, depth: np.ndarray, normals_img: np.ndarray | None, frame: RGBDFrame, mask: np.ndarray
+    ) -> tuple[PointCloud | None, str | None]:
+        from transgrasp.core.io import cv2
+
+        cfg = self.config
+        m = mask
+        if cfg.mask_erosion_px > 0:
+            k = 2 * cfg.mask_erosion_px + 1
+            eroded = cv2().erode(mask.astype(np.uint8), np.ones((k, k), np.uint8)) > 0
+            if eroded.sum() >= cfg.min_object_points:
+                m = eroded
+        valid = m & (depth > 0)
+        if normals_img is not None:
+            valid &= np.isfinite(normals_img).all(axis=-1)
+        if valid.sum() < cfg.min_object_points:
+            return None, (
+                f"only {int(valid.sum())} pixels with depth inside the mask (need {cfg.min_object_points}); "
+                "the depth there is missing — a grasp cannot be checked"
+            )
+        pts = backproject(depth, frame.intrinsics, mask=valid)
+        if normals_img is not None:
+            cloud = PointCloud(pts, normals_img[valid].astype(np.float64), "cam")
+        else:
+            cloud = PointCloud(pts, None, "cam").with_knn_normals(k=16)
+        return cloud, None
+
+    # ------------------------------------------------------------------ call
+    def __call__(
+        self,
+        frame: RGBDFrame,
+        *,
+        instances: Instances | None = None,
+        depth_m: np.ndarray | None = None,
+        candidates: GraspGroup | dict[int, GraspGroup] | None = None,
+        target: int | None = None,
+        com_by_object: dict[int, np.ndarray] | None = None,
+    ) -> PipelineResult:
+        """Run every stage on ``frame``.
+
+        Args:
+            frame: the observation (camera frame "cam").
+            instances: for segmentation='given'.
+            depth_m: for depth='given' (H, W) metres.
+            candidates: for candidates='given': one GraspGroup (each grasp's object_id = instance
+                index) or {instance index: GraspGroup}, in the camera frame.
+            target: 0-based instance index to grasp; default the object with the best S_final.
+            com_by_object: optional liquid-aware centres of mass (camera frame) per instance index.
+        """
+        if not isinstance(frame, RGBDFrame):
+            raise InputError(f"the pipeline takes an RGBDFrame, got {type(frame).__name__}")
+        cfg = self.config
+        timer = _Timer()
+        notes: list[str] = []
+        reasons: list[str] = []
+        with timer.stage("segmentation"):
+            inst = self._segment(frame, instances)
+        with timer.stage("depth"):
+            depth = self._complete(frame, inst, depth_m, notes)
+        objects = [
+            ObjectResult(i, int(inst.labels[i]), float(inst.scores[i]), int(inst.masks[i].sum()))
+            for i in range(len(inst))
+        ]
+        table: TablePlane | None = None
+        if len(inst) == 0:
+            reasons.append("no glassware detected in the frame")
+        if not (depth > 0).any():
+            reasons.append("the depth image has no valid pixel (all 0 = missing); check the depth file and its scale")
+        scene_points = np.zeros((0, 3))
+        if not reasons:
+            with timer.stage("geometry"):
+                rng = np.random.default_rng(cfg.seed)
+                scene_points = backproject(depth, frame.intrinsics)
+                if len(scene_points) > cfg.max_scene_points:
+                    scene_points = scene_points[rng.choice(len(scene_points), cfg.max_scene_points, replace=False)]
+                background = (depth > 0) & ~inst.masks.any(axis=0)
+                if background.sum() >= 200:
+                    try:
+                        table = TablePlane.fit(backproject(depth, frame.intrinsics, mask=background))
+                    except InputError as exc:
+                        notes.append(f"no table plane fitted ({exc}); table collisions not checked")
+                else:
+                    notes.append("too little background depth to fit the table plane; table collisions not checked")
+                normals_img = normals_from_depth(depth, frame.intrinsics) if cfg.normals == "image" else None
+                up = table.normal if table is not None else None
+                for obj in objects:
+                    cloud, why = self._object_cloud(depth, normals_img, frame, inst.masks[obj.index])
+                    if cloud is None:
+                        obj.skipped = why
+                        continue
+                    obj.cloud = cloud
+                    try:
+                        obj.geometry = fit_object_frame(cloud, up_hint=up, min_points=cfg.min_object_points)
+                    except InputError as exc:
+                        obj.skipped = f"object frame could not be fitted: {exc}"
+            for obj in objects:
+                if obj.geometry is None or obj.cloud is None:
+                    continue
+                with timer.stage("candidates"):
+                    if cfg.candidates == "given":
+                        cands = self._given_candidates(candidates, obj.index)
+                    else:
+                        cands = sample_antipodal_grasps(
+                            obj.cloud,
+                            cfg.sampler,
+                            scene_points=scene_points,
+                            table=table,
+                            object_id=obj.index,
+                            geometry=obj.geometry,
+                        )
+                with timer.stage("refine"):
+                    com = None if com_by_object is None else com_by_object.get(obj.index)
+                    obj.scored = score_grasps(
+                        cands, obj.cloud, obj.geometry, cfg.refine, scene_points=scene_points, table=table, com=com
+                    )
+                    obj.choice = obj.scored.choose()
+        chosen_object = self._pick_target(objects, target, reasons)
+        chosen = objects[chosen_object].chosen if chosen_object is not None else None
+        refusal = None
+        if chosen is None and not reasons:
+            refusal = self._combined_refusal(objects, target)
+            reasons.append(refusal.message)
+        plan = None
+        if chosen is not None and cfg.plan:
+            with timer.stage("plan"):
+                plan, plan_error = self._plan(frame, chosen, notes)
+            if plan_error is not None:
+                # a grasp the arm cannot reach safely is not returned
+                reasons.append(plan_error)
+                chosen = None
+        timings = {k: round(v, 6) for k, v in timer.timings.items()}
+        timings["total"] = round(sum(timer.timings.values()), 6)
+        return PipelineResult(
+            frame=frame,
+            instances=inst,
+            depth_completed_m=depth,
+            depth_source=cfg.depth,
+            objects=objects,
+            table=table,
+            chosen_object=chosen_object if chosen is not None else None,
+            chosen=chosen,
+            refusal=refusal,
+            reasons=reasons,
+            plan=plan,
+            timings_s=timings,
+            notes=notes,
+        )
+
+    @staticmethod
+    def _given_candidates(candidates: GraspGroup | dict[int, GraspGroup] | None, index: int) -> GraspGroup:
+        if candidates is None:
+            raise InputError("candidates='given' needs candidates=... in the call")
+        if isinstance(candidates, dict):
+            return candidates.get(index, GraspGroup(frame="cam"))
+        if candidates.frame != "cam":
+            raise InputError(f"given candidates must be in the camera frame 'cam', got {candidates.frame!r}")
+        sel = candidates.object_ids == index
+        return candidates[np.nonzero(sel)[0]]  # type: ignore[return-value]
+
+    @staticmethod
+    def _pick_target(objects: list[ObjectResult], target: int | None, reasons: list[str]) -> int | None:
+        if target is not None:
+            if not 0 <= target < len(objects):
+                reasons.append(
+                    f"target {target} is not a detected object (found {len(objects)}: 0..{len(objects) - 1})"
+                )
+                return None
+            return target
+        ranked = sorted((o for o in objects if o.chosen is not None), key=lambda o: -o.best_final_score())
+        return ranked[0].index if ranked else None
+
+    @staticmethod
+    def _combined_refusal(objects: list[ObjectResult], target: int | None) -> Refusal:
+        pool = [objects[target]] if target is not None else objects
+        counts: dict[str, int] = {}
+        n = 0
+        skipped = 0
+        for obj in pool:
+            if isinstance(obj.choice, Refusal):
+                n += obj.choice.n_candidates
+                for k, v in obj.choice.reasons.items():
+                    counts[k] = counts.get(k, 0) + v
+            elif obj.skipped:
+                skipped += 1
+        if skipped:
+            counts["object_skipped"] = skipped
+        parts = ", ".join(f"{k}: {v}" for k, v in sorted(counts.items(), key=lambda kv: -kv[1]))
+        msg = f"no candidate passed the safety gates on {len(pool)} object(s), {n} candidates ({parts or 'none'})"
+        return Refusal(reasons=counts, n_candidates=n, message=msg)
+
+    def _plan(self, frame: RGBDFrame, grasp: Grasp, notes: list[str]) -> tuple[Any, str | None]:
+        """``(plan, None)``, ``(None, None)`` without T_base_cam, or ``(None, reason)`` when unreachable."""
+        if frame.T_base_cam is None:
+            notes.append("no T_base_cam given: the grasp is in the camera frame and no plan was made")
+            return None, None
+        from transgrasp.execution import UnreachablePlanError, plan_pick_and_place
+
+        T_base_grasp = frame.T_base_cam @ grasp.pose(grasp_frame="grasp")
+        try:
+            return plan_pick_and_place(T_base_grasp, self.config.execution, grasp_depth_m=grasp.depth), None
+        except UnreachablePlanError as exc:
+            return None, f"the chosen grasp cannot be executed: {exc}"

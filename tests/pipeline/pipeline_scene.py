@@ -1,0 +1,60 @@
+"""A tiny analytic test scene: an upright cylinder on a table, seen from an oblique camera."""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+from transgrasp.core import CameraIntrinsics, Instances, RGBDFrame, RigidTransform
+
+#: where the cylinder stands on the table (base frame, metres): in front of the arm, within reach
+OBJECT_XY = (0.45, 0.0)
+
+
+def look_at(eye: np.ndarray, target: np.ndarray, up=(0.0, 0.0, 1.0)) -> RigidTransform:
+    """T_world_cam of an OpenCV camera (z forward, y down) at ``eye`` looking at ``target``."""
+    z = target - eye
+    z = z / np.linalg.norm(z)
+    x = np.cross(z, np.asarray(up))
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    return RigidTransform(np.column_stack([x, y, z]), eye, from_frame="cam", to_frame="base")
+
+
+def cylinder_frame(
+    radius_m: float = 0.03,
+    height_m: float = 0.10,
+    size: tuple[int, int] = (160, 120),
+    distance_m: float = 0.55,
+    elevation_deg: float = 45.0,
+) -> tuple[RGBDFrame, Instances, np.ndarray]:
+    """``(frame with T_base_cam, GT instances, GT depth)``; the cylinder stands at ``OBJECT_XY`` in the base frame."""
+    W, H = size
+    K = CameraIntrinsics(fx=615.0 * W / 640, fy=615.0 * W / 640, cx=(W - 1) / 2, cy=(H - 1) / 2, width=W, height=H)
+    el = np.deg2rad(elevation_deg)
+    target = np.array([*OBJECT_XY, height_m / 2])
+    eye = target + distance_m * np.array([-np.cos(el), 0.0, np.sin(el)])
+    T_base_cam = look_at(eye, target)
+    cyl = trimesh.creation.cylinder(radius=radius_m, height=height_m, sections=64)
+    cyl.apply_translation([*OBJECT_XY, height_m / 2])
+    table = trimesh.creation.box(extents=[1.2, 1.2, 0.02])
+    table.apply_translation([*OBJECT_XY, -0.01])
+    v, u = np.mgrid[0:H, 0:W].astype(np.float64)
+    dirs_cam = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], -1).reshape(-1, 3)
+    dirs = T_base_cam.apply_vectors(dirs_cam)
+    origins = np.tile(eye, (len(dirs), 1))
+    depth = np.zeros(H * W)
+    ids = np.zeros(H * W, np.int32)
+    best = np.full(H * W, np.inf)
+    for obj_id, mesh in ((1, cyl), (0, table)):
+        locs, ray_idx, _ = mesh.ray.intersects_location(origins, dirs, multiple_hits=False)
+        z = (T_base_cam.inverse().apply(locs))[:, 2]
+        closer = z < best[ray_idx]
+        best[ray_idx[closer]] = z[closer]
+        ids[ray_idx[closer]] = obj_id
+    depth = np.where(np.isfinite(best), best, 0).reshape(H, W).astype(np.float32)
+    mask = (ids.reshape(H, W) == 1)[None]
+    rgb = np.full((H, W, 3), 120, np.uint8)
+    frame = RGBDFrame(rgb, depth, K, T_base_cam=T_base_cam)
+    inst = Instances(boxes=[[0, 0, W, H]], labels=[1], scores=[1.0], masks=mask, edge_map=np.zeros((H, W), np.float32))
+    return frame, inst, depth
