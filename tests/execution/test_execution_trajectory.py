@@ -69,3 +69,15 @@ def test_random_segments_reach_their_target_within_limits():
             assert np.abs(vel).max() <= v * (1 + 1e-9) and np.abs(acc).max() <= a * (1 + 1e-9)
             assert np.abs(jerk).max() <= jmax * (1 + 1e-9)
             assert np.all(np.diff(p) >= -1e-12)  # rest to rest, never backwards
+
+
+def test_slerp_between_equal_orientations_is_finite():
+    """Regression: a constant-orientation segment must not produce NaN rotations."""
+    from transgrasp.core.transform import axis_angle_to_matrix
+    from transgrasp.execution.plan import rotations_slerp
+
+    R = axis_angle_to_matrix([0.3, 1.0, 0.2], 1.0)
+    for R1 in (R, R @ axis_angle_to_matrix([0.0, 0.0, 1.0], 1e-9)):
+        out = rotations_slerp(R, R1, np.linspace(0.0, 1.0, 7))
+        assert np.all(np.isfinite(out))
+        np.testing.assert_allclose(out, np.broadcast_to(R, out.shape), atol=1e-8)

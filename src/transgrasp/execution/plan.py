@@ -24,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 
 from transgrasp.core.errors import InputError
-from transgrasp.core.transform import RigidTransform
+from transgrasp.core.transform import RigidTransform, matrix_to_axis_angle
 from transgrasp.execution.config import ExecutionConfig, MotionLimits
 from transgrasp.execution.frames import grasp_to_tool
 from transgrasp.execution.slosh import SloshCheck, VesselLike, check_spill, largest_safe_value, vessel_slosh_geometry
@@ -64,18 +64,15 @@ def _rodrigues(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
 
 
 def _rotation_angle_axis(R0: np.ndarray, R1: np.ndarray) -> tuple[np.ndarray, float]:
-    """Axis (in R0's frame) and angle of ``R0ᵀ R1``."""
-    rel = R0.T @ R1
-    angle = float(np.arccos(np.clip((np.trace(rel) - 1) / 2, -1.0, 1.0)))
-    if angle < 1e-12:
+    """Axis (in R0's frame) and angle of ``R0ᵀ R1``; ``(+z, 0)`` for equal orientations.
+
+    Through the quaternion (:func:`transgrasp.core.transform.matrix_to_axis_angle`), which stays
+    exact near 0 and π where ``arccos`` of the trace loses the axis.
+    """
+    axis, angle = matrix_to_axis_angle(R0.T @ R1)
+    if angle < 1e-9:
         return np.array([0.0, 0.0, 1.0]), 0.0
-    if np.pi - angle < 1e-6:
-        # Near 180°: axis from the symmetric part (the skew part vanishes).
-        B = (rel + np.eye(3)) / 2
-        axis = B[:, int(np.argmax(np.diag(B)))]
-        return axis / np.linalg.norm(axis), angle
-    axis = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]]) / (2 * np.sin(angle))
-    return axis / np.linalg.norm(axis), angle
+    return axis, angle
 
 
 def rotations_slerp(R0: np.ndarray, R1: np.ndarray, fractions: np.ndarray) -> np.ndarray:

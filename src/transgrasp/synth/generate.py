@@ -1,0 +1,131 @@
+"""One synthetic sample from ``(seed, index)``: scene, render, ground truth, sensor, metadata.
+
+Sample ``k`` of a run with seed ``S`` depends only on ``(S, k)`` (and the config): its random
+stream is ``SeedSequence([S, k])``, so any subset of indices, any sharding and any number of
+workers give the same bytes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from transgrasp.core.config import to_dict
+from transgrasp.core.errors import InputError
+from transgrasp.synth.camera import d435_intrinsics
+from transgrasp.synth.config import SynthConfig
+from transgrasp.synth.imaging import form_image, luminance
+from transgrasp.synth.render import render_ground_truth, render_rgb_linear, select_variant
+from transgrasp.synth.scene import BenchScene, sample_scene, scene_pieces
+from transgrasp.synth.sensor import simulate_d435_depth
+
+__all__ = ["SCENARIOS", "GeneratedSample", "config_digest", "generate_sample", "sample_id", "sample_rng"]
+
+SCENARIOS = ("single", "clutter")
+
+
+@dataclass
+class GeneratedSample:
+    """Arrays and metadata of one sample (what the writer stores) plus timings (not stored)."""
+
+    sample_id: str
+    rgb: np.ndarray
+    depth_raw_m: np.ndarray
+    depth_gt_m: np.ndarray
+    normals_gt: np.ndarray
+    instance_ids: np.ndarray
+    see_through_m: np.ndarray
+    meta: dict[str, Any]
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+
+def sample_id(seed: int, index: int) -> str:
+    """Folder name of sample ``index`` of a run with ``seed``."""
+    return f"s{int(seed)}_{int(index):06d}"
+
+
+def sample_rng(seed: int, index: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([int(seed), int(index)]))
+
+
+def config_digest(cfg: SynthConfig) -> str:
+    """Short hash of the resolved config (a resumed run must use the same one)."""
+    return hashlib.sha256(json.dumps(to_dict(cfg), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _scene_meta(scene: BenchScene) -> list[dict[str, Any]]:
+    """Objects for meta.json; ``type`` is the dataset category (vessel kind or ``distractor``)."""
+    from transgrasp.datasets.synthetic import SYNTH_CATEGORIES
+
+    out = []
+    for obj in scene.objects:
+        if obj.category not in SYNTH_CATEGORIES:
+            raise InputError(f"object type {obj.category!r} is not a dataset category {SYNTH_CATEGORIES}")
+        out.append(obj.to_meta())
+    return out
+
+
+def generate_sample(
+    cfg: SynthConfig,
+    *,
+    seed: int,
+    index: int,
+    scenario: str,
+    width: int,
+    height: int,
+    render_rgb: bool = True,
+) -> GeneratedSample:
+    """Generate sample ``index`` of the run ``seed``.
+
+    ``render_rgb=False`` skips the path tracer (the sensor then sees a flat-textured scene); it
+    exists for cheap studies of the depth sensor, whose inputs are AOV passes.
+    """
+    if scenario not in SCENARIOS:
+        raise InputError(f"unknown scenario {scenario!r}; use one of {SCENARIOS}")
+    variant = select_variant(cfg.render.variant, cfg.render.fallback_variant)
+    timings: dict[str, float] = {}
+    rng = sample_rng(seed, index)
+    intr = d435_intrinsics(width, height)
+    t0 = time.perf_counter()
+    scene = sample_scene(rng, cfg.scene, scenario, intr, timings=timings)
+    timings["compose_s"] = time.perf_counter() - t0 - timings.get("settle_s", 0.0)
+    render_seed = int(rng.integers(2**31 - 1))
+    pieces = scene_pieces(scene)
+    t0 = time.perf_counter()
+    if render_rgb:
+        rgb_lin = render_rgb_linear(pieces, scene.lighting, intr, scene.T_world_cam, spp=cfg.render.spp,
+                                    seed=render_seed, max_depth=cfg.render.max_depth,
+                                    rr_depth=cfg.render.rr_depth)
+    else:
+        rgb_lin = np.full((height, width, 3), 0.18, dtype=np.float32)
+    timings["render_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    gt = render_ground_truth(pieces, intr, scene.T_world_cam)
+    see = render_ground_truth(scene_pieces(scene, see_through=True), intr, scene.T_world_cam)
+    timings["aov_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    rgb8, gain, cam_record = form_image(rng, rgb_lin, cfg.camera)
+    transparent_ids = [o.object_id for o in scene.objects if o.transparent]
+    glass = np.isin(gt.instance_ids, transparent_ids)
+    raw, draws = simulate_d435_depth(rng, gt.depth_m, see.depth_m, gt.normals_cam, glass,
+                                     luminance(rgb_lin) * gain, intr, cfg.sensor)
+    timings["sensor_s"] = time.perf_counter() - t0
+    meta: dict[str, Any] = {
+        "intrinsics": intr.to_dict(),
+        "T_world_cam": scene.T_world_cam.matrix.tolist(),
+        "scenario": scenario,
+        "seed": int(seed),
+        "index": int(index),
+        "objects": _scene_meta(scene),
+        "randomisation": {"scene": scene.record, "camera": cam_record, "sensor": draws, "render_seed": render_seed},
+        "render": {"variant": variant, "spp": int(cfg.render.spp) if render_rgb else 0,
+                   "max_depth": int(cfg.render.max_depth)},
+        "generator": {"config_digest": config_digest(cfg), "config": to_dict(cfg)},
+    }
+    return GeneratedSample(sample_id(seed, index), rgb8, raw, gt.depth_m, gt.normals_cam, gt.instance_ids,
+                           see.depth_m, meta, timings)
