@@ -1,70 +1,243 @@
-"""The built-in demo: the most complete chain the package can run on a default.
+"""The built-in demo (``make demo``): a synthetic clutter scene through the whole pipeline into the twin.
 
-Stage reached today: build the labware catalogue, print its physical properties and
-write a picture of the vessels. It grows into the full pipeline (scene → detection →
-completion → grasp → MuJoCo trial → report) as those stages land.
+1. Build the labware catalogue and draw it (``labware.png``).
+2. Generate a clutter scene: MuJoCo-settled vessels and distractors, Mitsuba-rendered glass, the
+   D435-like raw depth (``transgrasp.synth``).
+3. Run the pipeline on the rendered frame with the shipped networks (detector → depth completion →
+   object frames → antipodal candidates → geometry–physics refinement and safety gates → plan).
+   Without shipped weights (a fresh checkout before training) the demo says so and uses the
+   scene's ground-truth masks and depth instead, so the rest of the chain still runs.
+4. Execute the chosen grasp in the MuJoCo digital twin and judge it with the paper's criteria.
+5. Write ``report.png`` / ``report.html`` / ``result.json`` and print a one-screen summary.
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from transgrasp.core.io import atomic_save_json
+from transgrasp.core.frame import RGBDFrame
+from transgrasp.core.instances import Instances
+from transgrasp.core.transform import RigidTransform
 
-__all__ = ["DemoResult", "run_demo"]
+__all__ = ["DEMO_SEED", "DemoResult", "match_instances_to_ids", "run_demo"]
+
+#: The scene the demo shows by default (a clutter scene with several upright glass vessels).
+DEMO_SEED = 7
 
 
 @dataclass(frozen=True)
 class DemoResult:
     out_dir: Path
     files: dict[str, Path]
-    summary: dict[str, object]
+    status: str
+    trial: dict[str, Any] | None
+    notes: list[str]
 
 
-def run_demo(out_dir: str | Path = "runs/demo", fill: float = 0.5, console: Console | None = None) -> DemoResult:
-    """Run the demo into ``out_dir`` and print a one-screen summary."""
-    from transgrasp.labware import catalogue, make_vessel, render_catalogue_png
+def match_instances_to_ids(inst: Instances, instance_ids: np.ndarray) -> list[int | None]:
+    """For each detected mask, the ground-truth object id it overlaps most (IoU ≥ 0.3), else None."""
+    out: list[int | None] = []
+    ids = [int(v) for v in np.unique(instance_ids) if v != 0]
+    for m in inst.masks:
+        best, best_iou = None, 0.3
+        for oid in ids:
+            gt = instance_ids == oid
+            iou = float((m & gt).sum()) / max(float((m | gt).sum()), 1.0)
+            if iou > best_iou:
+                best, best_iou = oid, iou
+        out.append(best)
+    return out
+
+
+def _gt_instances(sample: Any, scene: Any) -> Instances:
+    from transgrasp.datasets import edge_map_from_masks
+
+    glass = [o for o in scene.objects if o.transparent and np.any(sample.instance_ids == o.object_id)]
+    masks = (
+        np.stack([sample.instance_ids == o.object_id for o in glass])
+        if glass
+        else np.zeros((0, *sample.instance_ids.shape), bool)
+    )
+    boxes = []
+    for m in masks:
+        ys, xs = np.nonzero(m)
+        boxes.append([xs.min(), ys.min(), xs.max() + 1, ys.max() + 1])
+    return Instances(
+        np.asarray(boxes, np.float32).reshape(-1, 4),
+        np.ones(len(glass)),
+        np.ones(len(glass)),
+        masks,
+        edge_map_from_masks(masks, masks.shape[1:]),
+    )
+
+
+def _liquids(inst: Instances, sample: Any) -> dict[int, tuple[Any, float]]:
+    from transgrasp.labware import Vessel
+
+    by_id = {int(o["id"]): o for o in sample.meta["objects"]}
+    out: dict[int, tuple[Any, float]] = {}
+    for i, oid in enumerate(match_instances_to_ids(inst, sample.instance_ids)):
+        meta = by_id.get(oid) if oid is not None else None
+        if meta is not None and "vessel" in meta and float(meta.get("fill_fraction", 0.0)) > 0:
+            out[i] = (Vessel.from_dict(meta["vessel"]), float(meta["fill_fraction"]))
+    return out
+
+
+def run_demo(
+    out_dir: str | Path = "runs/demo",
+    *,
+    seed: int = DEMO_SEED,
+    scenario: str = "clutter",
+    width: int = 640,
+    height: int = 480,
+    console: Console | None = None,
+) -> DemoResult:
+    """Run the demo into ``out_dir``; returns where everything went and how the trial ended."""
+    from transgrasp.labware import render_catalogue_png
+    from transgrasp.perception.inference import SHIPPED_WEIGHTS as SHIPPED_DET
+    from transgrasp.pipeline import SHIPPED_DEPTH_WEIGHTS, Pipeline, PipelineConfig
+    from transgrasp.results import write_outputs
+    from transgrasp.sim.campaign import generate_scene, twin_scene
+    from transgrasp.sim.render import KeyframeUnavailableError, render_keyframes
+    from transgrasp.sim.trial import default_execution_config, run_trial
 
     console = console or Console()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    table = Table(title=f"TransGrasp labware catalogue (liquid: water at {fill:.0%} of nominal volume)")
-    for col in ("vessel", "height mm", "outer Ø mm", "capacity ml", "glass g", "with liquid g", "CoM z mm"):
-        if col == "vessel":
-            table.add_column(col, no_wrap=True)
-        else:
-            table.add_column(col, justify="right")
-    rows = []
-    for name in catalogue():
-        v = make_vessel(name)
-        mp = v.mass_properties(fill)
-        row = {
-            "name": name,
-            "height_m": v.height_m,
-            "outer_diameter_m": 2 * v.max_outer_radius_m,
-            "capacity_m3": v.capacity_m3,
-            "glass_mass_kg": v.glass_mass_kg,
-            "mass_with_liquid_kg": mp.mass_kg,
-            "com_height_m": float(mp.com_m[2]),
-        }
-        rows.append(row)
-        table.add_row(
-            name,
-            f"{v.height_m * 1e3:.0f}",
-            f"{2 * v.max_outer_radius_m * 1e3:.1f}",
-            f"{v.capacity_m3 * 1e6:.1f}",
-            f"{v.glass_mass_kg * 1e3:.1f}",
-            f"{mp.mass_kg * 1e3:.1f}",
-            f"{mp.com_m[2] * 1e3:.1f}",
+    notes: list[str] = []
+    t_start = time.perf_counter()
+
+    render_catalogue_png(out / "labware.png", fill=0.5)
+    with console.status(f"rendering synthetic {scenario} scene {seed} at {width}x{height} (Mitsuba glass, D435 depth)"):
+        t0 = time.perf_counter()
+        sample, scene = generate_scene(seed, scenario, width, height, render_rgb=True)
+        t_scene = time.perf_counter() - t0
+    T_wc = scene.T_world_cam
+    T_base_cam = RigidTransform(T_wc.rotation, T_wc.translation, from_frame="cam", to_frame="base")
+    frame = RGBDFrame(sample.rgb, sample.depth_raw_m, scene.intrinsics, T_base_cam=T_base_cam)
+
+    have_det = (Path(SHIPPED_DET) / "model.safetensors").is_file()
+    have_depth = (Path(SHIPPED_DEPTH_WEIGHTS) / "model.safetensors").is_file()
+    cfg = PipelineConfig(
+        segmentation="given",  # detected below (or ground truth) so the liquids can be matched to instances
+        depth="network" if have_depth else "given",
+        execution=default_execution_config(),  # the twin's arm: shoulder 0.45 m behind the bench origin
+    )
+    if not have_det:
+        notes.append("no shipped detector weights: ground-truth masks of the glass stand in for TransGraspNet-Det")
+    if not have_depth:
+        notes.append("no shipped depth weights: ground-truth depth stands in for TransGraspNet-Depth")
+    with console.status("loading the networks and running the pipeline"):
+        pipe = Pipeline.from_pretrained(config=cfg)
+        instances = pipe.segmenter(frame.rgb) if have_det else _gt_instances(sample, scene)
+        # the operator knows what each vessel holds: pass it on for the liquid-aware CoM and the slosh check
+        liquids = _liquids(instances, sample)
+        result = pipe(
+            frame,
+            instances=instances,
+            depth_m=None if have_depth else sample.depth_gt_m,
+            liquids=liquids,
         )
-    console.print(table)
-    picture = out / "labware.png"
-    render_catalogue_png(picture, fill=fill)
-    summary = {"stage": "labware", "fill": fill, "vessels": rows}
-    atomic_save_json(out / "summary.json", summary)
-    console.print(f"[bold]wrote[/] {picture} and {out / 'summary.json'}")
-    return DemoResult(out, {"labware_png": picture, "summary_json": out / "summary.json"}, summary)
+    result.notes[:0] = notes
+
+    trial_record: dict[str, Any] | None = None
+    keyframes: list[tuple[str, np.ndarray]] = []
+    gt_ids = match_instances_to_ids(result.instances, sample.instance_ids)
+    if result.chosen is not None and result.chosen_object is not None:
+        target_id = gt_ids[result.chosen_object]
+        with console.status("executing the chosen grasp in the MuJoCo twin"):
+            bodies, _ = twin_scene(scene, sample.instance_ids)
+            if target_id is None:
+                result.notes.append(
+                    "the chosen instance matches no object of the scene: the twin counts a perception failure"
+                )
+                target_id = -1
+            g = result.chosen
+            T_base_grasp = T_base_cam @ g.pose("grasp")
+            U, _, Vt = np.linalg.svd(T_base_grasp.rotation)  # float32 round trips: re-orthonormalise
+            T_base_grasp = RigidTransform(U @ Vt, T_base_grasp.translation, "grasp", "base")
+            if target_id in [b.object_id for b in bodies]:
+                outcome = run_trial(bodies, target_id, T_base_grasp, width_m=g.width, depth_m=g.depth, keep_robot=True)
+                trial_record = outcome.to_record()
+                try:
+                    from transgrasp.core.io import read_rgb
+
+                    paths = render_keyframes(outcome.robot, out / "keyframes", target_id=target_id)
+                    keyframes = [(p.stem.split("_", 1)[-1], read_rgb(p)) for p in paths if p.stem != "strip"]
+                except KeyframeUnavailableError as exc:
+                    result.notes.append(str(exc))
+            else:
+                trial_record = {"success": False, "failed_stage": "perception", "reason": "grasped no known object"}
+    files = write_outputs(
+        result,
+        out,
+        depth_gt_m=sample.depth_gt_m,
+        keyframes=keyframes,
+        extra={"trial": trial_record, "scene": {"seed": seed, "scenario": scenario, "render_s": round(t_scene, 3)}},
+    )
+    files["labware"] = out / "labware.png"
+    _summary(console, result, gt_ids, trial_record, files, time.perf_counter() - t_start)
+    return DemoResult(out, files, result.status, trial_record, result.notes)
+
+
+def _summary(
+    console: Console,
+    result: Any,
+    gt_ids: list[int | None],
+    trial: dict[str, Any] | None,
+    files: dict[str, Path],
+    elapsed: float,
+) -> None:
+    t = Table(title="objects found")
+    for col in ("#", "scene id", "score", "radius mm", "height mm", "best S_final", "outcome"):
+        t.add_column(col, justify="right")
+    for obj in result.objects:
+        geo = obj.geometry
+        best = obj.best_final_score()
+        outcome = (
+            "chosen"
+            if result.chosen_object == obj.index
+            else (obj.skipped or (obj.choice.message if obj.choice is not None and obj.chosen is None else "candidate"))
+        )
+        t.add_row(
+            str(obj.index + 1),
+            str(gt_ids[obj.index]),
+            f"{obj.score:.2f}",
+            f"{geo.radius * 1e3:.1f}" if geo else "-",
+            f"{geo.height * 1e3:.0f}" if geo else "-",
+            f"{best:.2f}" if np.isfinite(best) else "-",
+            outcome[:60],
+        )
+    console.print(t)
+    if result.chosen is not None:
+        sc = result.objects[result.chosen_object].scored
+        i = int(sc.order[0])
+        comps = ", ".join(
+            f"{k} {sc.components[k][i]:.2f}" for k in ("raw", "radial", "angle", "centroid", "anti", "q", "final")
+        )
+        console.print(
+            f"[bold green]grasp chosen[/] on #{result.chosen_object + 1}: tilt {sc.components['tilt_deg'][i]:.1f}°, "
+            f"axial offset {sc.components['axial_offset_m'][i] * 1e3:.1f} mm, "
+            f"width {result.chosen.width * 1e3:.0f} mm — {comps}"
+        )
+    else:
+        console.print("[bold red]refused[/]: " + "; ".join(result.reasons))
+    if trial is not None:
+        ok = trial.get("success")
+        console.print(
+            f"twin trial: [bold {'green' if ok else 'red'}]{'success' if ok else 'failed'}[/]"
+            + ("" if ok else f" at {trial.get('failed_stage')}: {trial.get('reason', '')}")
+            + (f", slip {trial['slip_mm']:.1f} mm" if trial.get("slip_mm") is not None else "")
+            + (f", max tilt {trial['max_tilt_deg']:.1f}°" if trial.get("max_tilt_deg") is not None else "")
+        )
+    console.print("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in result.timings_s.items()))
+    for note in result.notes:
+        console.print(f"[dim]note: {note}[/]")
+    console.print(f"[bold]report:[/] {files['report']}  (html: {files['report_html']}) — demo took {elapsed:.0f} s")

@@ -30,6 +30,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from transgrasp.assets import DEPTH_LITE
 from transgrasp.core.errors import CheckpointError, InputError
 from transgrasp.core.frame import RGBDFrame
 from transgrasp.core.grasp import Grasp, GraspGroup
@@ -44,12 +45,13 @@ from transgrasp.grasp import (
     TablePlane,
     sample_antipodal_grasps,
     score_grasps,
+    vessel_com,
 )
 
 __all__ = ["SHIPPED_DEPTH_WEIGHTS", "ObjectResult", "Pipeline", "PipelineConfig", "PipelineResult"]
 
 #: Folder of the depth-completion network shipped with the package (``model.safetensors`` + ``config.yaml``).
-SHIPPED_DEPTH_WEIGHTS = Path(__file__).resolve().parent / "assets" / "depth_lite"
+SHIPPED_DEPTH_WEIGHTS = DEPTH_LITE
 
 
 @dataclass
@@ -73,8 +75,9 @@ class PipelineConfig:
     """Scene points used for collision checks (randomly subsampled, seeded)."""
     normals: Literal["image", "knn"] = "image"
     """Normals from depth-image differences ('image') or k-NN PCA on the object cloud ('knn')."""
-    sampler: SamplerConfig = field(default_factory=SamplerConfig)
-    """Antipodal sampler settings."""
+    sampler: SamplerConfig = field(default_factory=lambda: SamplerConfig(n_seeds=96, max_candidates=300))
+    """Antipodal sampler settings (fewer seeds than the sampler's default: the refiner needs a good top-10,
+    not 1,000 candidates, and this stage dominates the frame's latency)."""
     refine: RefineConfig = field(default_factory=RefineConfig)
     """Score weights, sigmas and safety gates."""
     execution: ExecutionConfig = field(default_factory=ExecutionConfig)
@@ -285,8 +288,14 @@ class Pipeline:
         return result.depth_m  # type: ignore[no-any-return]
 
     def _object_cloud(
-        self, depth: np.ndarray, normals_img: np.ndarray | None, frame: RGBDFrame, mask: np.ndarray
+        self, depth: np.ndarray, frame: RGBDFrame, mask: np.ndarray
     ) -> tuple[PointCloud | None, str | None]:
+        """The object's points and normals from the pixels of its (eroded) mask.
+
+        Image-space normals are computed on the mask's bounding box (plus a margin) with the
+        intrinsics shifted to the crop, not on the whole frame: same numbers, a fraction of the cost.
+        """
+        from transgrasp.core.camera import CameraIntrinsics
         from transgrasp.core.io import cv2
 
         cfg = self.config
@@ -297,19 +306,28 @@ class Pipeline:
             if eroded.sum() >= cfg.min_object_points:
                 m = eroded
         valid = m & (depth > 0)
-        if normals_img is not None:
-            valid &= np.isfinite(normals_img).all(axis=-1)
         if valid.sum() < cfg.min_object_points:
             return None, (
                 f"only {int(valid.sum())} pixels with depth inside the mask (need {cfg.min_object_points}); "
                 "the depth there is missing — a grasp cannot be checked"
             )
-        pts = backproject(depth, frame.intrinsics, mask=valid)
-        if normals_img is not None:
-            cloud = PointCloud(pts, normals_img[valid].astype(np.float64), "cam")
-        else:
-            cloud = PointCloud(pts, None, "cam").with_knn_normals(k=16)
-        return cloud, None
+        if cfg.normals == "knn":
+            return PointCloud(backproject(depth, frame.intrinsics, mask=valid), None, "cam").with_knn_normals(
+                k=16
+            ), None
+        ys, xs = np.nonzero(valid)
+        H, W = depth.shape
+        y0, y1 = max(ys.min() - 2, 0), min(ys.max() + 3, H)
+        x0, x1 = max(xs.min() - 2, 0), min(xs.max() + 3, W)
+        K = frame.intrinsics
+        K_crop = CameraIntrinsics(K.fx, K.fy, K.cx - x0, K.cy - y0, x1 - x0, y1 - y0)
+        crop = depth[y0:y1, x0:x1]
+        normals = normals_from_depth(crop, K_crop)
+        sel = valid[y0:y1, x0:x1] & np.isfinite(normals).all(axis=-1)
+        if sel.sum() < cfg.min_object_points:
+            return None, f"only {int(sel.sum())} pixels inside the mask have a defined surface normal"
+        pts = backproject(crop, K_crop, mask=sel)
+        return PointCloud(pts, normals[sel].astype(np.float64), "cam"), None
 
     # ------------------------------------------------------------------ call
     def __call__(
@@ -320,7 +338,7 @@ class Pipeline:
         depth_m: np.ndarray | None = None,
         candidates: GraspGroup | dict[int, GraspGroup] | None = None,
         target: int | None = None,
-        com_by_object: dict[int, np.ndarray] | None = None,
+        liquids: dict[int, tuple[Any, float]] | None = None,
     ) -> PipelineResult:
         """Run every stage on ``frame``.
 
@@ -331,7 +349,9 @@ class Pipeline:
             candidates: for candidates='given': one GraspGroup (each grasp's object_id = instance
                 index) or {instance index: GraspGroup}, in the camera frame.
             target: 0-based instance index to grasp; default the object with the best S_final.
-            com_by_object: optional liquid-aware centres of mass (camera frame) per instance index.
+            liquids: optional {instance index: (labware vessel, fill fraction)} when the operator knows
+                what a vessel holds: the centroid term then uses the liquid-aware centre of mass and the
+                plan is slosh-checked (its transport slowed to keep the spill margin).
         """
         if not isinstance(frame, RGBDFrame):
             raise InputError(f"the pipeline takes an RGBDFrame, got {type(frame).__name__}")
@@ -367,10 +387,9 @@ class Pipeline:
                         notes.append(f"no table plane fitted ({exc}); table collisions not checked")
                 else:
                     notes.append("too little background depth to fit the table plane; table collisions not checked")
-                normals_img = normals_from_depth(depth, frame.intrinsics) if cfg.normals == "image" else None
                 up = table.normal if table is not None else None
                 for obj in objects:
-                    cloud, why = self._object_cloud(depth, normals_img, frame, inst.masks[obj.index])
+                    cloud, why = self._object_cloud(depth, frame, inst.masks[obj.index])
                     if cloud is None:
                         obj.skipped = why
                         continue
@@ -395,7 +414,10 @@ class Pipeline:
                             geometry=obj.geometry,
                         )
                 with timer.stage("refine"):
-                    com = None if com_by_object is None else com_by_object.get(obj.index)
+                    com = None
+                    if liquids is not None and obj.index in liquids:
+                        vessel, fill = liquids[obj.index]
+                        com = vessel_com(obj.geometry, vessel, fill)
                     obj.scored = score_grasps(
                         cands, obj.cloud, obj.geometry, cfg.refine, scene_points=scene_points, table=table, com=com
                     )
@@ -409,7 +431,8 @@ class Pipeline:
         plan = None
         if chosen is not None and cfg.plan:
             with timer.stage("plan"):
-                plan, plan_error = self._plan(frame, chosen, notes)
+                liquid = None if liquids is None or chosen_object is None else liquids.get(chosen_object)
+                plan, plan_error = self._plan(frame, chosen, notes, liquid)
             if plan_error is not None:
                 # a grasp the arm cannot reach safely is not returned
                 reasons.append(plan_error)
@@ -474,7 +497,9 @@ class Pipeline:
         msg = f"no candidate passed the safety gates on {len(pool)} object(s), {n} candidates ({parts or 'none'})"
         return Refusal(reasons=counts, n_candidates=n, message=msg)
 
-    def _plan(self, frame: RGBDFrame, grasp: Grasp, notes: list[str]) -> tuple[Any, str | None]:
+    def _plan(
+        self, frame: RGBDFrame, grasp: Grasp, notes: list[str], liquid: tuple[Any, float] | None = None
+    ) -> tuple[Any, str | None]:
         """``(plan, None)``, ``(None, None)`` without T_base_cam, or ``(None, reason)`` when unreachable."""
         if frame.T_base_cam is None:
             notes.append("no T_base_cam given: the grasp is in the camera frame and no plan was made")
@@ -483,6 +508,10 @@ class Pipeline:
 
         T_base_grasp = frame.T_base_cam @ grasp.pose(grasp_frame="grasp")
         try:
-            return plan_pick_and_place(T_base_grasp, self.config.execution, grasp_depth_m=grasp.depth), None
+            vessel, fill = liquid if liquid is not None else (None, None)
+            plan = plan_pick_and_place(
+                T_base_grasp, self.config.execution, grasp_depth_m=grasp.depth, vessel=vessel, fill=fill
+            )
+            return plan, None
         except UnreachablePlanError as exc:
             return None, f"the chosen grasp cannot be executed: {exc}"

@@ -84,11 +84,17 @@ def write_report(
     inst = result.instances
     K = frame.intrinsics
     has_plan = result.plan is not None
-    n_rows = 2 + int(has_plan) + int(bool(keyframes))
-    fig = plt.figure(figsize=(18, 5.2 * n_rows), dpi=80)
-    gs = GridSpec(n_rows, 3, figure=fig, hspace=0.32, wspace=0.18)
+    heights = [4.4, 4.4] + ([3.0] if has_plan else []) + ([2.8] if keyframes else [])
+    fig = plt.figure(figsize=(18, sum(heights) + 0.8), dpi=80)
+    gs = GridSpec(len(heights), 3, figure=fig, height_ratios=heights, hspace=0.28, wspace=0.15)
     status = "OK" if result.status == "ok" else "REFUSED"
-    fig.suptitle(f"{title} — {status}", fontsize=18, color="darkgreen" if result.status == "ok" else "darkred")
+    timing = ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in result.timings_s.items())
+    fig.suptitle(
+        f"{title} — {status}\n{timing}",
+        fontsize=15,
+        color="darkgreen" if result.status == "ok" else "darkred",
+        y=0.995,
+    )
 
     ax = fig.add_subplot(gs[0, 0])
     ax.imshow(_overlay(frame.rgb, inst.masks, inst.edge_map))
@@ -189,8 +195,6 @@ def write_report(
         ax.axis("off")
         text = "REFUSED\n\n" + "\n".join(f"• {r}" for r in result.reasons)
         ax.text(0.02, 0.98, text, va="top", ha="left", fontsize=12, wrap=True, transform=ax.transAxes, color="darkred")
-    summary = ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in result.timings_s.items())
-    fig.text(0.5, 0.005, summary, ha="center", fontsize=10)
 
     row = 2
     if result.plan is not None:
@@ -208,6 +212,7 @@ def write_report(
             a.set_title(name)
             a.axis("off")
     path = Path(path)
+    fig.subplots_adjust(top=1 - 0.9 / (sum(heights) + 0.8), bottom=0.02, left=0.02, right=0.98)
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, format="png", bbox_inches="tight")
     plt.close(fig)

@@ -67,3 +67,43 @@ def test_bad_object_clouds():
         fit_object_frame(np.full((40, 3), np.nan))
     with pytest.raises(InputError, match="normals must match"):
         PointCloud(np.zeros((40, 3)), np.zeros((39, 3)))
+
+
+def _front_half_frustum(centre_bottom, r_bottom, r_top, height, n_theta=60, n_z=30):
+    """Visible wall of an upright cone frustum (axis along camera -y, like an Erlenmeyer flask)."""
+    th = np.linspace(np.pi / 2 + 0.15, 3 * np.pi / 2 - 0.15, n_theta)
+    hs = np.linspace(0.0, height, n_z)
+    T, Hh = np.meshgrid(th, hs)
+    R = r_bottom + (r_top - r_bottom) * Hh / height
+    slope = (r_bottom - r_top) / height  # radius shrinks going up
+    # outward normal of the surface r(h): radial component 1, axial component slope (toward "up")
+    radial = np.stack([np.sin(T), 0 * T, np.cos(T)], -1)
+    up = np.array([0.0, -1.0, 0.0])
+    normals = radial + slope * up
+    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+    pts = np.asarray(centre_bottom) + radial * R[..., None] + Hh[..., None] * up
+    return pts.reshape(-1, 3), normals.reshape(-1, 3)
+
+
+def test_cone_wall_axis_and_centre_from_normal_lines():
+    # a circle fit fails here (the radius changes with height); the normal lines still meet the axis
+    base = np.array([0.03, 0.05, 0.6])
+    pts, normals = _front_half_frustum(base, 0.032, 0.012, 0.07)
+    g = fit_object_frame(pts, normals, up_hint=np.array([0.0, -1.0, 0.0]))
+    assert g.axis_method == "normals"
+    np.testing.assert_allclose(g.axis, [0, -1, 0], atol=1e-6)
+    np.testing.assert_allclose(g.centroid, base + np.array([0, -0.035, 0]), atol=1e-6)
+    assert 0.025 < g.radius <= 0.032
+
+
+def test_sphere_bulb_uses_the_upright_axis(rng):
+    # the normals of a sphere have no common orthogonal direction: with the table's "up" the bulb is still fitted
+    centre = np.array([0.0, 0.0, 0.55])
+    d = rng.normal(size=(3000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d = d[(d[:, 2] < -0.2) & (np.abs(d[:, 1]) < 0.8)]
+    pts = centre + 0.04 * d
+    g = fit_object_frame(pts, d, up_hint=np.array([0.0, -1.0, 0.0]))
+    assert g.axis_method == "normals"
+    np.testing.assert_allclose(g.axis, [0, -1, 0], atol=1e-9)
+    np.testing.assert_allclose(g.centroid[[0, 2]], centre[[0, 2]], atol=1e-6)

@@ -8,11 +8,12 @@ mean lies ``2R/π ≈ 0.64 R`` in front of the axis (and a glass beaker is R = 2
 mm, so the raw mean is off by 16–29 mm — more than a grasp can tolerate). We
 correct it: find the axis direction from the normals (for a surface of revolution
 every wall normal meets the axis, so the axis is the direction most orthogonal to
-them), project the points onto the plane orthogonal to the axis, fit a circle
-(algebraic least squares) — its centre is the axis line and its radius the object
-radius — and place the centroid on that line at the middle of the axial extent.
+them), project points and normals onto the plane orthogonal to the axis, where every
+wall normal line passes through the axis (true for cylinders, cones and bottle
+shoulders alike, unlike a circle fit) — their least-squares meeting point is the axis
+line — and place the centroid on that line at the middle of the axial extent.
 When the cloud does not look like a wall of revolution (flat box faces, a few
-points, a poor circle fit) we fall back to plain PCA and say so in
+points, normal lines that do not meet) we fall back to plain PCA and say so in
 ``ObjectGeometry.axis_method``.
 """
 
@@ -27,7 +28,15 @@ from transgrasp.core.errors import FrameMismatchError, InputError
 from transgrasp.core.transform import RigidTransform
 from transgrasp.geometry.normals import knn_normals
 
-__all__ = ["ObjectGeometry", "PointCloud", "axis_from_normals", "fit_circle", "fit_object_frame", "pca_frame"]
+__all__ = [
+    "ObjectGeometry",
+    "PointCloud",
+    "axis_from_normals",
+    "axis_line_from_normals",
+    "fit_circle",
+    "fit_object_frame",
+    "pca_frame",
+]
 
 
 @dataclass(frozen=True)
@@ -85,12 +94,13 @@ class ObjectGeometry:
         centroid: (3,) metres: geometric centre (on the axis, mid-height for revolution fits).
         axis: (3,) unit principal axis ``v_main`` (the symmetry axis for vessels), pointing "up"
             (toward ``up_hint`` when given).
-        radius: metres: circle-fit radius (revolution) or half the larger cross extent (PCA).
+        radius: metres: outer radius where seen (90th percentile of wall distances to the axis, revolution
+            fit) or half the larger cross extent (PCA).
         height: metres: extent along the axis.
         extents: (3,) metres: extent along axis and two orthogonal cross directions.
         frame: frame of all vectors.
         axis_method: ``"normals"`` (revolution fit) or ``"pca"`` (fallback).
-        circle_rms_m: RMS residual of the circle fit (NaN for PCA).
+        circle_rms_m: RMS distance of the axis to the wall normal lines in the cross plane (NaN for PCA).
         n_points: points used.
     """
 
@@ -134,7 +144,7 @@ def axis_from_normals(
     cap_cos: float = np.cos(np.deg2rad(30.0)),
     initial_axis: np.ndarray | None = None,
     iterations: int = 4,
-    wall_sin: float = np.sin(np.deg2rad(20.0)),
+    wall_sin: float = np.sin(np.deg2rad(40.0)),
 ) -> tuple[np.ndarray, float, float]:
     """Direction most orthogonal to a set of normals: smallest eigenvector of ``Σ n nᵀ``.
 
@@ -143,8 +153,8 @@ def axis_from_normals(
     and would tilt the estimate, so each pass drops them and solves again. With
     ``initial_axis`` (e.g. the table normal for upright vessels) the first pass already
     drops them; without it the first estimate uses every normal. Later passes keep only
-    "wall" normals, within ``asin(wall_sin)`` (20°) of orthogonal to the estimate, so the
-    blended normals at a rim do not tilt the axis.
+    "wall" normals, within ``asin(wall_sin)`` (40°: conical and shoulder walls count) of
+    orthogonal to the estimate, so the blended normals at a rim do not tilt the axis.
 
     Returns:
         ``(axis (3,), planarity, spread)``: planarity = smallest / middle eigenvalue
@@ -185,6 +195,41 @@ def fit_circle(xy: np.ndarray) -> tuple[np.ndarray, float, float]:
     radius = float(np.sqrt(max(r2, 0.0)))
     rms = float(np.sqrt(np.mean((np.linalg.norm(xy - centre, axis=1) - radius) ** 2)))
     return centre, radius, rms
+
+
+def axis_line_from_normals(
+    xy: np.ndarray, normals_xy: np.ndarray, min_tilt_sin: float = 0.5
+) -> tuple[np.ndarray, float, float]:
+    """Where the axis of revolution pierces the cross plane, from the wall normals.
+
+    On any surface of revolution — cylinder, cone, bottle shoulder — every wall normal line
+    meets the axis; projected onto the plane orthogonal to the axis, the normal lines of the
+    points ``xy`` (N, 2) all pass through the axis point ``c``. ``c`` is the least-squares
+    meeting point of those lines (linear: the perpendicular distance of ``c`` to each line).
+    Normals within 30° of the axis (``|n_xy| < min_tilt_sin``: caps, rims) carry no direction
+    and are skipped. Unlike a circle fit this holds when the radius changes along the axis.
+
+    Returns:
+        ``(c (2,), radius, rms)``: radius = 90th percentile of the wall points' distance to ``c``
+        (the body's outer radius where the camera sees it), rms = RMS distance of ``c`` to the
+        normal lines (≈ 0 for a clean surface of revolution); ``(nan, nan, nan)`` when the lines
+        do not determine a point (e.g. all normals parallel, as on a flat face).
+    """
+    length = np.linalg.norm(normals_xy, axis=1)
+    use = length > min_tilt_sin
+    nan = (np.full(2, np.nan), float("nan"), float("nan"))
+    if use.sum() < 10:
+        return nan
+    u = normals_xy[use] / length[use, None]
+    perp = np.column_stack([-u[:, 1], u[:, 0]])
+    b = np.einsum("ij,ij->i", perp, xy[use])
+    sing = np.linalg.svd(perp, compute_uv=False)
+    if sing[-1] < 0.05 * sing[0]:
+        return nan
+    c, *_ = np.linalg.lstsq(perp, b, rcond=None)
+    rms = float(np.sqrt(np.mean((perp @ c - b) ** 2)))
+    radius = float(np.percentile(np.linalg.norm(xy[use] - c, axis=1), 90))
+    return c, radius, rms
 
 
 def _orthonormal_pair(axis: np.ndarray) -> np.ndarray:
@@ -241,24 +286,31 @@ def fit_object_frame(
 
     axis, planarity, spread = axis_from_normals(n, initial_axis=None if up_hint is None else up)
     method: Literal["normals", "pca"] = "normals"
-    rms = float("nan")
     if axis @ up < 0:
         axis = -axis
-    cross = _orthonormal_pair(axis)
-    along = pts @ axis
-    xy = pts @ cross.T
-    # the circle is fitted to wall points only: cap points (a top rim, a lid, the inside
-    # bottom) fill the cross-section's interior and would shrink the radius
-    wall = np.abs(n @ axis) < np.sin(np.deg2rad(20.0))
-    centre2, radius, rms = fit_circle(xy[wall] if wall.sum() >= 10 else xy)
+    # Candidate axes of revolution, judged by how well the wall normal lines meet them: the
+    # normals' estimate, and — when the caller knows "up" (the table normal) — the upright
+    # axis itself, which is the right answer for standing vessels whose normals alone are
+    # ambiguous (a spherical flask bulb has no "most orthogonal" direction).
+    candidates = [(axis, planarity <= max_planarity)]
+    if up_hint is not None:
+        candidates.append((up, True))
+    best: tuple[float, np.ndarray, np.ndarray, np.ndarray, float, float] | None = None
+    for cand, plausible in candidates:
+        cross_c = _orthonormal_pair(cand)
+        xy_c = pts @ cross_c.T
+        c2, r, e = axis_line_from_normals(xy_c, n @ cross_c.T)
+        if not plausible or not np.isfinite(r) or r <= 0:
+            continue
+        score = e / r
+        if best is None or score < best[0]:
+            best = (score, cand, cross_c, c2, r, e)
     # a visible arc of ~25 degrees or more spreads the normals enough to define the axis
-    if (
-        planarity > max_planarity
-        or spread < min_normal_spread
-        or not np.isfinite(radius)
-        or radius <= 0
-        or rms > max_circle_rms_ratio * radius
-    ):
+    if best is not None and spread >= min_normal_spread and best[0] <= max_circle_rms_ratio:
+        _, axis, cross, centre2, radius, rms = best
+        along = pts @ axis
+        xy = pts @ cross.T
+    else:
         method = "pca"
         _mean, axes, _ = pca_frame(pts)
         axis = axes[0]  # the paper's PCA principal axis: direction of largest spread

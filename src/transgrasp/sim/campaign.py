@@ -196,8 +196,6 @@ def twin_scene(
     return [b.with_pose(T) for b, T in zip(bodies, res.poses, strict=True)], targets
 
 
-SHIPPED_DEPTH_WEIGHTS = "assets/weights/depth_lite"
-"""Where the shipped depth-completion model lives inside the package (see issue 7)."""
 
 _COMPLETERS: dict[str, Any] = {}
 
@@ -206,10 +204,10 @@ def completer_for(weights: str | None) -> Any:
     """The depth completer of ``--depth completed`` (cached per weights path); InputError when none is there."""
     from pathlib import Path
 
-    import transgrasp
+    from transgrasp.assets import DEPTH_LITE
     from transgrasp.depth import Completer
 
-    path = Path(weights) if weights else Path(transgrasp.__file__).parent / SHIPPED_DEPTH_WEIGHTS
+    path = Path(weights) if weights else DEPTH_LITE
     if not path.exists():
         raise InputError(
             f"--depth completed needs depth-completion weights; {path} does not exist. Pass --completion-weights RUN "

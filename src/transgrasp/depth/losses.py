@@ -1,0 +1,177 @@
+"""Training losses of TransGraspNet-Depth as pure functions on tensors.
+
+``L = w_l1 · L1_masked + w_normal · L_normal + w_mgr · L_MGR`` (weights in
+:class:`~transgrasp.depth.config.DepthLossConfig`).
+
+Convention: depth tensors are FloatTensor[B, 1, H, W] in metres, planar z, 0 = missing; ``K`` is
+FloatTensor[B, 3, 3] (or [3, 3]) pinhole intrinsics of the tensors' own resolution, OpenCV camera
+frame (x right, y down, z forward), pixel centres at integer coordinates.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import torch
+import torch.nn.functional as F  # noqa: N812 - the torch convention
+from torch import Tensor
+
+from transgrasp.depth.config import DepthLossConfig
+
+__all__ = [
+    "depth_completion_loss",
+    "depth_to_points",
+    "gradient_magnitude",
+    "masked_l1",
+    "mgr_loss",
+    "normal_cosine_loss",
+    "normals_from_depth_t",
+]
+
+#: Smooths |grad D| at 0 (metres per pixel); the value subtracted back keeps a constant image at exactly 0.
+_GRAD_EPS = 1e-6
+
+
+def masked_l1(pred: Tensor, target: Tensor, valid: Tensor, weight: Tensor | None = None) -> Tensor:
+    """Weighted mean ``Σ w |pred - target| / Σ w`` over ``valid`` pixels (0 when none is valid).
+
+    Args:
+        pred, target: FloatTensor[B, 1, H, W] metres.
+        valid: BoolTensor or FloatTensor[B, 1, H, W]; pixels that count.
+        weight: optional FloatTensor[B, 1, H, W] per-pixel weights.
+    """
+    w = valid.to(pred.dtype)
+    if weight is not None:
+        w = w * weight
+    return (w * (pred - target).abs()).sum() / w.sum().clamp_min(1e-12)
+
+
+def _as_batch_K(K: Tensor, batch: int, like: Tensor) -> Tensor:
+    K = K.to(like.dtype).to(like.device)
+    return K.expand(batch, 3, 3) if K.ndim == 2 else K
+
+
+def depth_to_points(depth_m: Tensor, K: Tensor) -> Tensor:
+    """Back-project planar depth to an organised point map FloatTensor[B, 3, H, W] in the camera frame.
+
+    ``X = (u - cx) z / fx``, ``Y = (v - cy) z / fy``, ``Z = z``; pixel (cx, cy) at depth z maps to (0, 0, z).
+    """
+    b, _, h, w = depth_m.shape
+    K = _as_batch_K(K, b, depth_m)
+    v, u = torch.meshgrid(
+        torch.arange(h, dtype=depth_m.dtype, device=depth_m.device),
+        torch.arange(w, dtype=depth_m.dtype, device=depth_m.device),
+        indexing="ij",
+    )
+    fx, fy = K[:, 0, 0].view(b, 1, 1, 1), K[:, 1, 1].view(b, 1, 1, 1)
+    cx, cy = K[:, 0, 2].view(b, 1, 1, 1), K[:, 1, 2].view(b, 1, 1, 1)
+    x = (u - cx) * depth_m / fx
+    y = (v - cy) * depth_m / fy
+    return torch.cat([x, y, depth_m], dim=1)
+
+
+def normals_from_depth_t(depth_m: Tensor, K: Tensor) -> tuple[Tensor, Tensor]:
+    """Unit surface normals from depth gradients (central differences of the back-projected points).
+
+    Returns:
+        ``(normals, valid)``: FloatTensor[B, 3, H, W] oriented toward the camera (a fronto-parallel
+        plane gives (0, 0, -1)), and BoolTensor[B, 1, H, W], true where the pixel and its four
+        neighbours have depth (border pixels are invalid).
+    """
+    pts = depth_to_points(depth_m, K)
+    pad = F.pad(pts, (1, 1, 1, 1), mode="replicate")
+    d_du = (pad[:, :, 1:-1, 2:] - pad[:, :, 1:-1, :-2]) * 0.5
+    d_dv = (pad[:, :, 2:, 1:-1] - pad[:, :, :-2, 1:-1]) * 0.5
+    # dP/dv x dP/du points toward the camera for a visible surface in the x-right, y-down, z-forward frame.
+    n = torch.cross(d_dv, d_du, dim=1)
+    n = n / n.norm(dim=1, keepdim=True).clamp_min(1e-12)
+    has = depth_m > 0
+    hp = F.pad(has, (1, 1, 1, 1), value=False)
+    valid = has & hp[:, :, 1:-1, 2:] & hp[:, :, 1:-1, :-2] & hp[:, :, 2:, 1:-1] & hp[:, :, :-2, 1:-1]
+    return n, valid
+
+
+def normal_cosine_loss(pred_m: Tensor, target_m: Tensor, K: Tensor, valid: Tensor | None = None) -> Tensor:
+    """Mean ``1 - cos(n_pred, n_gt)`` over pixels where both normals are defined (and ``valid``)."""
+    n_pred, v_pred = normals_from_depth_t(pred_m, K)
+    n_gt, v_gt = normals_from_depth_t(target_m, K)
+    m = v_pred & v_gt
+    if valid is not None:
+        m = m & valid.bool()
+    cos = (n_pred * n_gt).sum(dim=1, keepdim=True)
+    mf = m.to(pred_m.dtype)
+    return ((1.0 - cos) * mf).sum() / mf.sum().clamp_min(1.0)
+
+
+def gradient_magnitude(depth_m: Tensor) -> Tensor:
+    """``|∇D|`` from forward differences: FloatTensor[B, 1, H-1, W-1] metres per pixel.
+
+    ``sqrt(dx² + dy² + ε²) - ε`` with ε = 1e-6 m: differentiable at 0 and exactly 0 on a constant image.
+    """
+    dx = depth_m[:, :, :-1, 1:] - depth_m[:, :, :-1, :-1]
+    dy = depth_m[:, :, 1:, :-1] - depth_m[:, :, :-1, :-1]
+    return torch.sqrt(dx * dx + dy * dy + _GRAD_EPS**2) - _GRAD_EPS
+
+
+def mgr_loss(
+    depth_m: Tensor,
+    obj_mask: Tensor,
+    alpha_high: float = 1.0,
+    alpha_decay: float = 0.1,
+    valid: Tensor | None = None,
+) -> Tensor:
+    """Masked Geometric Retention loss ``Σ_p (α_high M_obj(p) + α_decay M_bg(p)) |∇D(p)| / |Ω|``.
+
+    The sum runs over Ω = pixels with a forward difference (and ``valid`` at both ends when given);
+    dividing by |Ω| keeps the weight independent of the resolution. ``M_bg = 1 - M_obj``.
+
+    Args:
+        depth_m: FloatTensor[B, 1, H, W] — the depth whose gradients are penalised (the prediction,
+            or the prediction minus the ground truth; see ``DepthLossConfig.mgr_on``).
+        obj_mask: Bool/FloatTensor[B, 1, H, W], 1 on transparent objects.
+        alpha_high, alpha_decay: weights on object and background pixels.
+        valid: optional Bool[B, 1, H, W]; pixels outside it do not count.
+    """
+    grad = gradient_magnitude(depth_m)
+    m_obj = obj_mask.to(depth_m.dtype)[:, :, :-1, :-1]
+    weight = alpha_high * m_obj + alpha_decay * (1.0 - m_obj)
+    if valid is None:
+        return (weight * grad).mean()
+    v = valid.bool()
+    v = (v[:, :, :-1, :-1] & v[:, :, :-1, 1:] & v[:, :, 1:, :-1]).to(depth_m.dtype)
+    return (weight * grad * v).sum() / v.sum().clamp_min(1.0)
+
+
+def depth_completion_loss(
+    pred_m: Tensor, batch: Mapping[str, Tensor], cfg: DepthLossConfig | None = None
+) -> tuple[Tensor, dict[str, float]]:
+    """Total training loss and its terms.
+
+    Args:
+        pred_m: FloatTensor[B, 1, H, W] completed depth.
+        batch: ``depth_gt_m`` FloatTensor[B, 1, H, W] (0 = no ground truth), ``obj_mask``
+            Bool/FloatTensor[B, 1, H, W], ``K`` FloatTensor[B, 3, 3] at this resolution.
+        cfg: loss weights.
+
+    Returns:
+        ``(loss, {"l1", "normal", "mgr", "total"})`` — the scalars as floats for logging.
+    """
+    cfg = cfg or DepthLossConfig()
+    # float32 whatever autocast produced: the normal and gradient terms use eps far below float16's range
+    pred_m = pred_m.float()
+    gt = batch["depth_gt_m"].float()
+    obj = batch["obj_mask"].to(pred_m.dtype)
+    valid = gt > 0
+    l1 = masked_l1(pred_m, gt, valid, weight=1.0 + (cfg.l1_object_weight - 1.0) * obj)
+    normal = normal_cosine_loss(pred_m, gt, batch["K"], valid) if cfg.normal_weight else pred_m.new_zeros(())
+    if cfg.mgr_weight:
+        if cfg.mgr_on == "error":
+            mgr = mgr_loss(pred_m - gt, obj, cfg.mgr_alpha_high, cfg.mgr_alpha_decay, valid=valid)
+        else:
+            mgr = mgr_loss(pred_m, obj, cfg.mgr_alpha_high, cfg.mgr_alpha_decay)
+    else:
+        mgr = pred_m.new_zeros(())
+    total = cfg.l1_weight * l1 + cfg.normal_weight * normal + cfg.mgr_weight * mgr
+    terms = {"l1": float(l1.detach()), "normal": float(normal.detach()), "mgr": float(mgr.detach())}
+    terms["total"] = float(total.detach())
+    return total, terms

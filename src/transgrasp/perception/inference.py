@@ -1,0 +1,134 @@
+"""Inference: RGB image in, :class:`~transgrasp.core.instances.Instances` (masks, boxes, edge map) out."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from transgrasp.assets import DET_LITE
+from transgrasp.core.config import from_dict
+from transgrasp.core.errors import CheckpointError, InputError
+from transgrasp.core.instances import Instances
+from transgrasp.perception.config import DetModelConfig
+from transgrasp.perception.data import image_to_tensor
+from transgrasp.perception.model import TransGraspNetDet, build_detector
+from transgrasp.training.checkpoint import CONFIG_NAME, load_weights, resolve_weights_path
+
+__all__ = ["SHIPPED_WEIGHTS", "Segmenter", "config_beside", "detections_to_instances", "load_model_config"]
+
+SHIPPED_WEIGHTS = DET_LITE
+"""Folder of the detector shipped with the package (``model.safetensors`` + ``config.yaml``)."""
+
+
+def detections_to_instances(
+    pred: Mapping[str, torch.Tensor], image_size: tuple[int, int], score_threshold: float, mask_threshold: float
+) -> Instances:
+    """One image's Mask R-CNN output (``boxes, labels, scores, masks, edges`` at image size) -> Instances.
+
+    The edge map is the maximum over the kept instances of their pasted contour probabilities
+    (zeros when nothing is detected).
+    """
+    keep = pred["scores"] >= score_threshold
+    H, W = image_size
+    masks = pred["masks"][keep][:, 0] >= mask_threshold if "masks" in pred else torch.zeros((0, H, W), dtype=torch.bool)
+    edges = pred["edges"][keep][:, 0] if "edges" in pred else torch.zeros((0, H, W))
+    edge_map = edges.amax(dim=0) if edges.shape[0] else torch.zeros((H, W))
+    return Instances(
+        boxes=pred["boxes"][keep].detach().cpu().numpy(),
+        labels=pred["labels"][keep].cpu().numpy(),
+        scores=pred["scores"][keep].detach().clamp(0, 1).cpu().numpy(),
+        masks=masks.cpu().numpy().astype(bool),
+        edge_map=edge_map.detach().clamp(0, 1).float().cpu().numpy(),
+    )
+
+
+def load_model_config(path: str | Path) -> DetModelConfig:
+    """The detector config saved with a run: the ``model:`` section of ``config.yaml`` (or a bare model config)."""
+    import yaml
+
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise CheckpointError(f"cannot read the detector config {path}: {exc}") from exc
+    if isinstance(data, dict) and "model" in data:
+        data = data["model"]
+    if not isinstance(data, dict):
+        raise CheckpointError(f"{path}: expected a mapping with the detector config")
+    try:
+        return from_dict(DetModelConfig, data)
+    except InputError as exc:
+        raise CheckpointError(f"{path} is not a detector config: {exc}") from exc
+
+
+def config_beside(weights: Path) -> Path:
+    """The ``config.yaml`` of a weights file: in its folder, or in the run folder above ``checkpoints/step_*``."""
+    for folder in (weights.parent, weights.parent.parent.parent):
+        if (folder / CONFIG_NAME).is_file():
+            return folder / CONFIG_NAME
+    raise CheckpointError(f"no {CONFIG_NAME} next to {weights}; the detector needs the config it was trained with")
+
+
+class Segmenter:
+    """TransGraspNet-Det for inference on numpy images of any size.
+
+    >>> seg = Segmenter.from_pretrained("runs/det_lite")     # doctest: +SKIP
+    >>> inst = seg(rgb)                                     # (H, W, 3) uint8 -> Instances at (H, W)
+    """
+
+    def __init__(self, model: TransGraspNetDet, config: DetModelConfig, device: str | torch.device = "cpu"):
+        self.config = config
+        self.device = torch.device(device)
+        self.model = model.to(self.device).eval()
+
+    @classmethod
+    def from_config(cls, config: DetModelConfig, device: str | torch.device = "cpu") -> Segmenter:
+        """A randomly initialised detector (for tests and benchmarks)."""
+        return cls(build_detector(config), config, device)
+
+    @classmethod
+    def from_pretrained(cls, path: str | Path | None = None, device: str | torch.device = "cpu") -> Segmenter:
+        """Load weights from a run folder, checkpoint folder or weights file (with its ``config.yaml``).
+
+        ``path=None`` loads the detector shipped with the package.
+        """
+        if path is None:
+            if not (SHIPPED_WEIGHTS / "model.safetensors").is_file():
+                raise CheckpointError(
+                    "this install ships no detector weights yet; train one with "
+                    "`transgrasp train det --config configs/det_lite.yaml --data DIR --out RUN` and pass RUN"
+                )
+            path = SHIPPED_WEIGHTS
+        weights = resolve_weights_path(path)
+        config = load_model_config(config_beside(weights))
+        model = build_detector(config)
+        load_weights(model, weights, what=f"the detector built from {config_beside(weights)}")
+        return cls(model, config, device)
+
+    @torch.no_grad()
+    def predict(self, images: Sequence[np.ndarray]) -> list[Instances]:
+        """Instances for each (H, W, 3) uint8 RGB image (sizes may differ; outputs are at each input's size)."""
+        if len(images) == 0:
+            return []
+        tensors = []
+        for i, rgb in enumerate(images):
+            arr = np.asarray(rgb)
+            if arr.ndim != 3 or arr.shape[2] != 3:
+                raise InputError(
+                    f"image {i} has shape {arr.shape}; the detector needs (H, W, 3) RGB "
+                    "(drop alpha with rgb[..., :3], stack grey images to 3 channels)"
+                )
+            tensors.append(image_to_tensor(arr).to(self.device))
+        preds: list[dict[str, Any]] = self.model(tensors)
+        cfg = self.config
+        return [
+            detections_to_instances(p, (int(t.shape[-2]), int(t.shape[-1])), cfg.score_threshold, cfg.mask_threshold)
+            for p, t in zip(preds, tensors)
+        ]
+
+    def __call__(self, rgb: np.ndarray) -> Instances:
+        return self.predict([rgb])[0]

@@ -1,0 +1,214 @@
+"""The detector as a :class:`~transgrasp.training.Task`, its run config, and Table-I evaluation.
+
+A det run YAML has three sections: ``model:`` (:class:`DetModelConfig`), ``data:`` (:class:`DetDataConfig`)
+and ``train:`` (:class:`TrainConfig`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import torch
+from torch import nn
+
+from transgrasp.core.config import apply_overrides, from_dict, to_dict
+from transgrasp.core.errors import InputError
+from transgrasp.core.instances import Instances
+from transgrasp.perception.config import DetModelConfig, resolve_model_config
+from transgrasp.perception.data import (
+    AugmentConfig,
+    DetExample,
+    augment_example,
+    example_from_sample,
+    example_to_tensors,
+    image_to_tensor,
+)
+from transgrasp.perception.inference import detections_to_instances
+from transgrasp.perception.model import build_detector
+from transgrasp.training.config import TrainConfig
+from transgrasp.training.loop import MapDataset, Task
+
+__all__ = [
+    "TABLE_KEYS",
+    "DetDataConfig",
+    "DetRunConfig",
+    "DetTask",
+    "evaluate_detector",
+    "gt_view",
+    "load_run_config",
+    "predict_dataset",
+]
+
+
+@dataclass
+class DetDataConfig:
+    """Which instances are targets, the validation split and augmentation."""
+
+    label_mode: Literal["transparent", "category"] = "transparent"
+    """``transparent``: transparent instances are class 1, the rest background; ``category``: dataset ids."""
+    kind: str = ""
+    """Dataset layout for ``transgrasp.datasets.open_dataset`` ("" = detect from the folder)."""
+    val_fraction: float = 0.1
+    """Share of ``--data`` held out for evaluation when no ``--val-data`` is given (seeded by id hash)."""
+    split_seed: int = 0
+    """Seed of that split."""
+    eval_max_images: int = 0
+    """Evaluate on at most this many held-out images during training (0 = all)."""
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+    """Training augmentation."""
+
+
+@dataclass
+class DetRunConfig:
+    """A full detector training run."""
+
+    model: DetModelConfig = field(default_factory=DetModelConfig)
+    """The network."""
+    data: DetDataConfig = field(default_factory=DetDataConfig)
+    """Targets and augmentation."""
+    train: TrainConfig = field(default_factory=TrainConfig)
+    """The shared loop's settings."""
+
+
+def _merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in update.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def load_run_config(paths: Sequence[str | Path], overrides: Sequence[str] = ()) -> DetRunConfig:
+    """Defaults, then each YAML file deep-merged in order (later files win), then ``a.b=value`` overrides."""
+    import yaml
+
+    data: dict[str, Any] = to_dict(DetRunConfig())
+    for path in paths:
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(f"config file not found: {path}")
+        try:
+            layer = yaml.safe_load(path.read_text()) or {}
+        except yaml.YAMLError as exc:
+            raise InputError(f"{path}: invalid YAML ({exc})") from exc
+        if not isinstance(layer, dict):
+            raise InputError(f"{path}: a config file must be a YAML mapping")
+        data = _merge(data, layer)
+    return apply_overrides(from_dict(DetRunConfig, data), list(overrides))
+
+
+def gt_view(sample: Any, label_mode: str) -> Any:
+    """The ground truth a detector trained with ``label_mode`` is scored against (a Sample of its targets)."""
+    keep = _kept_indices(sample, label_mode)
+    if label_mode == "transparent":
+        labels, names = np.ones(len(keep), dtype=np.int64), ("transparent",) * len(keep)
+    else:
+        labels, names = sample.labels[keep], tuple(sample.label_names[i] for i in keep)
+    return dataclasses.replace(
+        sample,
+        masks=sample.masks[keep],
+        labels=labels,
+        object_ids=sample.object_ids[keep],
+        label_names=names,
+        transparent=sample.transparent[keep],
+        iscrowd=sample.iscrowd[keep],
+    )
+
+
+def _kept_indices(sample: Any, label_mode: str) -> np.ndarray:
+    masks = np.asarray(sample.masks, dtype=bool)
+    keep = ~np.asarray(sample.iscrowd, dtype=bool) & masks.any(axis=(1, 2))
+    if label_mode == "transparent":
+        keep &= np.asarray(sample.transparent, dtype=bool)
+    return np.flatnonzero(keep)
+
+
+@torch.no_grad()
+def predict_dataset(
+    model: nn.Module, samples: Sequence[Any], cfg: DetModelConfig, device: torch.device, progress: Any = None
+) -> list[Instances]:
+    """Run an eval-mode detector on every sample's RGB, one image at a time."""
+    out = []
+    for s in samples:
+        img = image_to_tensor(s.rgb).to(device)
+        pred = model([img])[0]
+        out.append(detections_to_instances(pred, s.image_size, cfg.score_threshold, cfg.mask_threshold))
+        if progress is not None:
+            progress()
+    return out
+
+
+class DetTask(Task):
+    """TransGraspNet-Det for the shared loop; the loss is ``L_cls + L_box + L_mask + λ L_edge`` (+ the RPN's)."""
+
+    name = "det"
+    find_unused_parameters = True
+
+    def __init__(
+        self,
+        config: DetRunConfig,
+        train_data: MapDataset,
+        val_data: MapDataset | None = None,
+        backbone_weights: str | Path | None = None,
+    ):
+        self.config = dataclasses.replace(
+            config, model=resolve_model_config(config.model, has_backbone_weights=backbone_weights is not None)
+        )
+        self.train_data = train_data
+        self.val_data = val_data
+        self.backbone_weights = backbone_weights
+
+    def build_model(self) -> nn.Module:
+        return build_detector(self.config.model, backbone_weights=self.backbone_weights)
+
+    def train_dataset(self) -> MapDataset:
+        return self.train_data
+
+    def val_dataset(self) -> MapDataset | None:
+        if self.val_data is None:
+            return None
+        limit = self.config.data.eval_max_images
+        if limit > 0 and len(self.val_data) > limit:
+            return [self.val_data[i] for i in range(limit)]
+        return self.val_data
+
+    def augment(self, sample: Any, rng: np.random.Generator) -> DetExample:
+        return augment_example(example_from_sample(sample, self.config.data.label_mode), self.config.data.augment, rng)
+
+    def collate(self, samples: list[DetExample]) -> tuple[list[torch.Tensor], list[dict[str, torch.Tensor]]]:
+        pairs = [example_to_tensors(s) for s in samples]
+        return [p[0] for p in pairs], [p[1] for p in pairs]
+
+    def loss(self, model: nn.Module, batch: Any) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        images, targets = batch
+        parts = model(images, targets)
+        return sum(parts.values()), {k: v.detach() for k, v in parts.items()}  # type: ignore[return-value]
+
+    def evaluate(self, model: nn.Module, dataset: MapDataset, device: torch.device) -> dict[str, float]:
+        from transgrasp.evaluation.det_metrics import evaluate_detections
+
+        samples = [dataset[i] for i in range(len(dataset))]
+        dets = predict_dataset(model, samples, self.config.model, device)
+        gts = [gt_view(s, self.config.data.label_mode) for s in samples]
+        return {k: float(v) for k, v in evaluate_detections(gts, dets).items()}
+
+
+TABLE_KEYS = ("ap_box", "ap_mask", "boundary_iou_ap", "boundary_f")
+"""Metrics of the Table I output, in percent."""
+
+
+def evaluate_detector(
+    segmenter: Any, samples: Sequence[Any], label_mode: str = "transparent", progress: Any = None
+) -> dict[str, float]:
+    """All detection metrics (percent) of a :class:`~transgrasp.perception.Segmenter` on ground-truth samples."""
+    from transgrasp.evaluation.det_metrics import evaluate_detections
+
+    if len(samples) == 0:
+        raise InputError("no images to evaluate; check --data")
+    dets = predict_dataset(segmenter.model, samples, segmenter.config, segmenter.device, progress)
+    gts = [gt_view(s, label_mode) for s in samples]
+    return {k: float(v) for k, v in evaluate_detections(gts, dets).items()}
