@@ -102,11 +102,9 @@ def run_demo(
     """Run the demo into ``out_dir``; returns where everything went and how the trial ended."""
     from transgrasp.labware import render_catalogue_png
     from transgrasp.perception.inference import SHIPPED_WEIGHTS as SHIPPED_DET
-    from transgrasp.pipeline import SHIPPED_DEPTH_WEIGHTS, Pipeline, PipelineConfig
-    from transgrasp.results import write_outputs
-    from transgrasp.sim.campaign import generate_scene, twin_scene
-    from transgrasp.sim.render import KeyframeUnavailableError, render_keyframes
-    from transgrasp.sim.trial import default_execution_config, run_trial
+    from transgrasp.pipeline import SHIPPED_DEPTH_WEIGHTS, PipelineConfig
+    from transgrasp.sim.campaign import generate_scene
+    from transgrasp.sim.trial import default_execution_config
 
     console = console or Console()
     out = Path(out_dir)
@@ -134,19 +132,86 @@ def run_demo(
         notes.append("no shipped detector weights: ground-truth masks of the glass stand in for TransGraspNet-Det")
     if not have_depth:
         notes.append("no shipped depth weights: ground-truth depth stands in for TransGraspNet-Depth")
-    with console.status("loading the networks and running the pipeline"):
-        pipe = Pipeline.from_pretrained(config=cfg)
-        instances = pipe.segmenter(frame.rgb) if have_det else _gt_instances(sample, scene)
+    result, files, trial_record, gt_ids = _pass(
+        console,
+        out,
+        cfg,
+        frame,
+        sample,
+        scene,
+        T_base_cam,
+        use_det=have_det,
+        use_depth=have_depth,
+        notes=notes,
+        extra={"scene": {"seed": seed, "scenario": scenario, "render_s": round(t_scene, 3)}},
+    )
+    files["labware"] = out / "labware.png"
+    _summary(console, result, gt_ids, trial_record, files, time.perf_counter() - t_start)
+    if result.status != "ok" and (have_det or have_depth):
+        console.rule("the same scene with ground-truth masks and depth (oracle perception)")
+        console.print(
+            "[dim]The networks' output was refused above; to show the rest of the chain (grasp, plan, twin) the "
+            "demo repeats the scene with the ground-truth masks and depth in place of the networks.[/]"
+        )
+        oracle_notes = ["oracle perception: ground-truth masks and depth stand in for the networks"]
+        o_result, o_files, o_trial, o_ids = _pass(
+            console,
+            out / "oracle",
+            cfg,
+            frame,
+            sample,
+            scene,
+            T_base_cam,
+            use_det=False,
+            use_depth=False,
+            notes=oracle_notes,
+            extra={"scene": {"seed": seed, "scenario": scenario}},
+        )
+        _summary(console, o_result, o_ids, o_trial, o_files, time.perf_counter() - t_start)
+        files.update({f"oracle_{k}": v for k, v in o_files.items()})
+    return DemoResult(out, files, result.status, trial_record, result.notes)
+
+
+def _pass(
+    console: Console,
+    out: Path,
+    cfg: Any,
+    frame: RGBDFrame,
+    sample: Any,
+    scene: Any,
+    T_base_cam: RigidTransform,
+    *,
+    use_det: bool,
+    use_depth: bool,
+    notes: list[str],
+    extra: dict[str, Any],
+) -> tuple[Any, dict[str, Path], dict[str, Any] | None, list[int | None]]:
+    """One run of the pipeline on the demo frame (networks or ground truth), its twin trial and its report."""
+    from dataclasses import replace
+
+    from transgrasp.core.io import read_rgb
+    from transgrasp.perception.inference import Segmenter
+    from transgrasp.pipeline import Pipeline
+    from transgrasp.results import write_outputs
+    from transgrasp.sim.campaign import twin_scene
+    from transgrasp.sim.render import KeyframeUnavailableError, render_keyframes
+    from transgrasp.sim.trial import run_trial
+
+    with console.status("running the pipeline" + (" (networks)" if use_det or use_depth else " (ground truth)")):
+        pipe = Pipeline.from_pretrained(config=replace(cfg, depth="network" if use_depth else "given"))
+        t0 = time.perf_counter()
+        instances = Segmenter.from_pretrained()(frame.rgb) if use_det else _gt_instances(sample, scene)
+        t_seg = time.perf_counter() - t0 if use_det else 0.0
         # the operator knows what each vessel holds: pass it on for the liquid-aware CoM and the slosh check
-        liquids = _liquids(instances, sample)
         result = pipe(
             frame,
             instances=instances,
-            depth_m=None if have_depth else sample.depth_gt_m,
-            liquids=liquids,
+            depth_m=None if use_depth else sample.depth_gt_m,
+            liquids=_liquids(instances, sample),
         )
     result.notes[:0] = notes
-
+    result.timings_s["segmentation"] = round(t_seg, 6)
+    result.timings_s["total"] = round(sum(v for k, v in result.timings_s.items() if k != "total"), 6)
     trial_record: dict[str, Any] | None = None
     keyframes: list[tuple[str, np.ndarray]] = []
     gt_ids = match_instances_to_ids(result.instances, sample.instance_ids)
@@ -154,37 +219,28 @@ def run_demo(
         target_id = gt_ids[result.chosen_object]
         with console.status("executing the chosen grasp in the MuJoCo twin"):
             bodies, _ = twin_scene(scene, sample.instance_ids)
-            if target_id is None:
-                result.notes.append(
-                    "the chosen instance matches no object of the scene: the twin counts a perception failure"
-                )
-                target_id = -1
             g = result.chosen
             T_base_grasp = T_base_cam @ g.pose("grasp")
             U, _, Vt = np.linalg.svd(T_base_grasp.rotation)  # float32 round trips: re-orthonormalise
             T_base_grasp = RigidTransform(U @ Vt, T_base_grasp.translation, "grasp", "base")
-            if target_id in [b.object_id for b in bodies]:
+            if target_id is not None and target_id in [b.object_id for b in bodies]:
                 outcome = run_trial(bodies, target_id, T_base_grasp, width_m=g.width, depth_m=g.depth, keep_robot=True)
                 trial_record = outcome.to_record()
                 try:
-                    from transgrasp.core.io import read_rgb
-
                     paths = render_keyframes(outcome.robot, out / "keyframes", target_id=target_id)
                     keyframes = [(p.stem.split("_", 1)[-1], read_rgb(p)) for p in paths if p.stem != "strip"]
                 except KeyframeUnavailableError as exc:
                     result.notes.append(str(exc))
             else:
-                trial_record = {"success": False, "failed_stage": "perception", "reason": "grasped no known object"}
+                trial_record = {
+                    "success": False,
+                    "failed_stage": "perception",
+                    "reason": "the chosen instance matches no graspable object of the scene",
+                }
     files = write_outputs(
-        result,
-        out,
-        depth_gt_m=sample.depth_gt_m,
-        keyframes=keyframes,
-        extra={"trial": trial_record, "scene": {"seed": seed, "scenario": scenario, "render_s": round(t_scene, 3)}},
+        result, out, depth_gt_m=sample.depth_gt_m, keyframes=keyframes, extra={"trial": trial_record, **extra}
     )
-    files["labware"] = out / "labware.png"
-    _summary(console, result, gt_ids, trial_record, files, time.perf_counter() - t_start)
-    return DemoResult(out, files, result.status, trial_record, result.notes)
+    return result, files, trial_record, gt_ids
 
 
 def _summary(

@@ -339,6 +339,7 @@ class Pipeline:
         candidates: GraspGroup | dict[int, GraspGroup] | None = None,
         target: int | None = None,
         liquids: dict[int, tuple[Any, float]] | None = None,
+        table: TablePlane | None = None,
     ) -> PipelineResult:
         """Run every stage on ``frame``.
 
@@ -352,6 +353,8 @@ class Pipeline:
             liquids: optional {instance index: (labware vessel, fill fraction)} when the operator knows
                 what a vessel holds: the centroid term then uses the liquid-aware centre of mass and the
                 plan is slosh-checked (its transport slowed to keep the spill margin).
+            table: the support plane in the camera frame when it is known (e.g. from a calibrated
+                ``T_base_cam`` and the bench height); default: fitted to the depth outside the masks.
         """
         if not isinstance(frame, RGBDFrame):
             raise InputError(f"the pipeline takes an RGBDFrame, got {type(frame).__name__}")
@@ -367,7 +370,8 @@ class Pipeline:
             ObjectResult(i, int(inst.labels[i]), float(inst.scores[i]), int(inst.masks[i].sum()))
             for i in range(len(inst))
         ]
-        table: TablePlane | None = None
+        if table is not None and table.frame != "cam":
+            raise InputError(f"table plane must be in the camera frame 'cam', got {table.frame!r}")
         if len(inst) == 0:
             reasons.append("no glassware detected in the frame")
         if not (depth > 0).any():
@@ -380,12 +384,12 @@ class Pipeline:
                 if len(scene_points) > cfg.max_scene_points:
                     scene_points = scene_points[rng.choice(len(scene_points), cfg.max_scene_points, replace=False)]
                 background = (depth > 0) & ~inst.masks.any(axis=0)
-                if background.sum() >= 200:
+                if table is None and background.sum() >= 200:
                     try:
                         table = TablePlane.fit(backproject(depth, frame.intrinsics, mask=background))
                     except InputError as exc:
                         notes.append(f"no table plane fitted ({exc}); table collisions not checked")
-                else:
+                elif table is None:
                     notes.append("too little background depth to fit the table plane; table collisions not checked")
                 up = table.normal if table is not None else None
                 for obj in objects:

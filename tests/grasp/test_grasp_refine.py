@@ -196,3 +196,30 @@ def test_fast_equals_exhaustive_for_other_weights(noisy, top_k: int, w_q: float)
     np.testing.assert_array_equal(fast.order[:top_k], full.order[:top_k])
     np.testing.assert_array_equal(fast.components["final"][fast.order[:top_k]],
                                   full.components["final"][full.order[:top_k]])
+
+
+def test_collision_gate_covers_the_approach_path(noisy) -> None:
+    """A wall 15 cm toward the camera: clear of the gripper at its grasp poses, in the way of approaches from there."""
+    sc, cloud, geo, cands = noisy
+    front = cloud.points[:, 2].min() - 0.15
+    ys, xs = np.meshgrid(np.linspace(-0.05, 0.10, 40), np.linspace(-0.08, 0.08, 40))
+    wall = np.column_stack([xs.ravel(), ys.ravel(), np.full(xs.size, front)])
+    scene = np.concatenate([sc.scene_points, wall])
+    exhaustive = RefineConfig(top_k=None)
+    no_path = RefineConfig(top_k=None, gates=GateConfig(approach_path_m=()))
+    with_path = score_grasps(cands, cloud, geo, exhaustive, scene_points=scene, table=sc.table)
+    without = score_grasps(cands, cloud, geo, no_path, scene_points=scene, table=sc.table)
+    g = GripperConfig()
+
+    def blocked(idx: np.ndarray) -> np.ndarray:
+        R, t = cands.rotations[idx], cands.translations[idx]
+        hit = np.zeros(len(idx), dtype=bool)
+        for back_m in (0.03, 0.06, 0.10):
+            hit |= gripper_collisions(wall, R, t - back_m * R[:, :, 0], cands.widths[idx], cands.depths[idx], g)[0]
+        return hit
+
+    # without the path check some passing grasps would drive the palm through the wall on the way in ...
+    assert blocked(without.order).any()
+    # ... with it none does, and fewer candidates pass
+    assert not blocked(with_path.order).any()
+    assert len(with_path.order) < len(without.order)

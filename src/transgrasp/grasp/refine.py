@@ -119,6 +119,10 @@ class GateConfig:
     """Reject grasps that are not force closure (Q1 = 0)."""
     reject_collisions: bool = True
     """Reject grasps whose fingers or palm hit the scene or the table."""
+    approach_path_m: tuple[float, ...] = (0.03, 0.06, 0.10)
+    """The collision gate also tests the gripper retreated along its approach by these distances: the
+    path from the planner's pre-grasp pose (0.10 m back) must be free too, or the approach pushes a
+    neighbour away (seen in the twin's clutter trials before this check)."""
 
 
 @dataclass
@@ -411,10 +415,13 @@ def score_grasps(
         comp["anti"][idx], comp["theta_n_deg"][idx] = anti, np.degrees(theta_n)
         fail["no_contact"][idx] = ~con.valid
         if cfg.gates.reject_collisions:
-            fail["collision"][idx] = gripper_collisions(
-                scene, Ri, ti, wi, di, g, table, table_clearance_m=cfg.table_clearance_m,
-                min_collision_points=cfg.min_collision_points, margin_m=0.5 * np.sqrt(3) * cfg.collision_voxel_m,
-            )[0]
+            hit = np.zeros(idx.size, dtype=bool)
+            for back_m in (0.0, *cfg.gates.approach_path_m):
+                hit |= gripper_collisions(
+                    scene, Ri, ti - back_m * Ri[:, :, 0], wi, di, g, table, table_clearance_m=cfg.table_clearance_m,
+                    min_collision_points=cfg.min_collision_points, margin_m=0.5 * np.sqrt(3) * cfg.collision_voxel_m,
+                )[0]
+            fail["collision"][idx] = hit
         q = comp["q1"]
         q[idx[~con.valid]] = 0.0
         reason[idx[~con.valid]] = "no_contact"

@@ -196,7 +196,6 @@ def twin_scene(
     return [b.with_pose(T) for b, T in zip(bodies, res.poses, strict=True)], targets
 
 
-
 _COMPLETERS: dict[str, Any] = {}
 
 
@@ -248,46 +247,51 @@ def grasp_record(scored: Any, i: int, T_world_cam: RigidTransform) -> dict[str, 
 def _prepare(
     sample: Any, scene: Any, depth: str, target: int, cfg: CampaignConfig, seed: int, *, exhaustive: bool = False
 ) -> tuple[Any, str]:
-    """Cloud → candidates → ScoredGrasps of ``target``; or (None, reason).
+    """Cloud → candidates → ScoredGrasps of ``target`` through the user's :class:`~transgrasp.pipeline.Pipeline`
+    (ground-truth mask of the target, the trial's depth, the bench's known table plane); or (None, reason).
 
     ``exhaustive``: every component (incl. antipodality and Q1) for every candidate, as calibration labels
     need; otherwise the refiner computes the expensive terms only where its ranking needs them.
     """
-    from transgrasp.geometry import PointCloud, backproject, fit_object_frame
-    from transgrasp.grasp import RefineConfig, SamplerConfig, TablePlane, sample_antipodal_grasps, score_grasps
+    from transgrasp.core.frame import RGBDFrame
+    from transgrasp.core.instances import Instances
+    from transgrasp.grasp import RefineConfig, SamplerConfig, TablePlane
+    from transgrasp.pipeline import Pipeline, PipelineConfig
 
-    intr = scene.intrinsics
     ids = np.asarray(sample.instance_ids)
     glass = np.stack([ids == o.object_id for o in scene.objects if o.transparent]) if depth == "completed" else None
     d = depth_for(sample, depth, cfg, glass)
-    mask = (ids == target) & (d > 0)
-    n = int(mask.sum())
+    mask = ids == target
+    n = int((mask & (d > 0)).sum())
     if n < cfg.min_cloud_points:
         return None, f"only {n} valid {depth} depth points on object {target} (< {cfg.min_cloud_points})"
-    pts = backproject(d, intr, mask=mask)
     T_wc = scene.T_world_cam
-    table = TablePlane.from_base_height(0.0, RigidTransform(T_wc.rotation, T_wc.translation, "cam", "base"))
-    cloud = PointCloud(pts, frame="cam").with_knn_normals()
-    try:
-        geometry = fit_object_frame(cloud, up_hint=table.normal)
-    except InputError as exc:
-        return None, f"object {target}: no object frame from its {depth} depth ({exc})"
-    scene_pts = backproject(d, intr, mask=d > 0)
-    rng = np.random.default_rng(seed)
-    if len(scene_pts) > cfg.max_scene_points:
-        scene_pts = scene_pts[rng.choice(len(scene_pts), cfg.max_scene_points, replace=False)]
-    grasps = sample_antipodal_grasps(
-        cloud,
-        SamplerConfig(n_seeds=cfg.n_seeds, seed=int(seed)),
-        scene_points=scene_pts,
-        table=table,
-        object_id=int(target),
+    T_base_cam = RigidTransform(T_wc.rotation, T_wc.translation, "cam", "base")
+    pipe = Pipeline(
+        PipelineConfig(
+            segmentation="given",
+            depth="given",
+            normals="knn",
+            min_object_points=cfg.min_cloud_points,
+            max_scene_points=cfg.max_scene_points,
+            sampler=SamplerConfig(n_seeds=cfg.n_seeds, seed=int(seed)),
+            refine=RefineConfig(top_k=None) if exhaustive else RefineConfig(),
+            plan=False,  # the twin plans and executes itself
+            seed=int(seed),
+        )
     )
-    if len(grasps) == 0:
+    frame = RGBDFrame(np.asarray(sample.rgb), d, scene.intrinsics)
+    inst = Instances(
+        np.zeros((1, 4)), np.ones(1, np.int64), np.ones(1, np.float32), mask[None], np.zeros(mask.shape, np.float32)
+    )
+    res = pipe(frame, instances=inst, depth_m=d, table=TablePlane.from_base_height(0.0, T_base_cam))
+    obj = res.objects[0]
+    if obj.skipped:
+        return None, f"object {target}: {obj.skipped}"
+    if obj.scored is None or len(obj.scored) == 0:
         return None, f"grasp:the sampler found no antipodal candidate on object {target}"
-    refine = RefineConfig(top_k=None) if exhaustive else RefineConfig()
-    scored = score_grasps(grasps, cloud, geometry, refine, scene_points=scene_pts, table=table)
-    return scored, ""
+    obj.scored.grasps.object_ids = np.full(len(obj.scored), int(target))
+    return obj.scored, ""
 
 
 def pick_candidate(scored: Any, strategy: str) -> tuple[int | None, str]:
