@@ -26,6 +26,9 @@ __all__ = ["capture_realsense", "instances_from_id_image", "load_frame", "load_i
 def load_intrinsics_for(path: str | Path, width: int, height: int) -> tuple[CameraIntrinsics, list[str]]:
     """Intrinsics from ``path`` for an image of ``width x height`` (rescaled when the file is for another size)."""
     notes: list[str] = []
+    if Path(path).suffix.lower() in (".npy", ".mat"):
+        # a bare K (TransCG .npy, GraspNet meta.mat) belongs to the image it is shipped with
+        return CameraIntrinsics.from_file(path, width=width, height=height), notes
     try:
         intr = CameraIntrinsics.from_file(path)
     except InputError as exc:

@@ -28,7 +28,9 @@ def _check_outputs(out, mask, intrinsics):
     assert set(doc) >= {"status", "reasons", "chosen", "grasps", "objects", "timings_s", "depth_scale"}
     assert {"segmentation", "depth", "geometry", "candidates", "refine", "total"} <= set(doc["timings_s"])
     grasps = np.load(out / "grasps.npy")
-    assert (grasps.ndim == 2 and grasps.shape[1] == 17 and len(grasps) == len(doc["grasps"])) or len(grasps) >= 1
+    assert grasps.ndim == 2 and grasps.shape[1] == 17 and len(grasps) >= 1
+    # graspnetAPI layout, best first: the first row is the chosen grasp
+    np.testing.assert_allclose(grasps[0, 13:16], np.asarray(doc["chosen"]["T_cam_grasp"])[:3, 3])
     # every reported grasp centre projects onto the object's mask
     centres = np.array([np.asarray(g["T_cam_grasp"])[:3, 3] for g in doc["grasps"]])
     uv = np.round(project(centres, intrinsics)).astype(int)
@@ -79,12 +81,12 @@ def test_graspnet_layout_with_base_pose(tmp_path, scene):
     d = tmp_path / "graspnet"
     d.mkdir()
     tio.write_rgb(d / "color.png", frame.rgb)
-    tio.cv2().imwrite(str(d / "depth.png"), np.round(depth * 1000).astype(np.uint16))
-    savemat(d / "meta.mat", {"intrinsic_matrix": frame.intrinsics.K, "factor_depth": np.array([[1000.0]])})
+    # depth in units of 1/4000 m with factor_depth 4000: the scale must come from meta.mat
+    tio.cv2().imwrite(str(d / "depth.png"), np.round(depth * 4000).astype(np.uint16))
+    savemat(d / "meta.mat", {"intrinsic_matrix": frame.intrinsics.K, "factor_depth": np.array([[4000.0]])})
     np.savetxt(d / "T_base_cam.txt", frame.T_base_cam.matrix)
     _ids_png(d / "label.png", inst.masks[0])
     out = tmp_path / "out"
-    # GraspNet's meta.mat is for 1280x720: our 320x240 fixture is not that aspect ratio -> clear error
     code = main(
         [
             "grasp",
@@ -96,25 +98,6 @@ def test_graspnet_layout_with_base_pose(tmp_path, scene):
             str(d / "meta.mat"),
             "--masks",
             str(d / "label.png"),
-            "--out",
-            str(out),
-        ]
-    )
-    assert code == 2
-    K_json = d / "K.json"
-    K = frame.intrinsics
-    K_json.write_text(json.dumps({"K": K.K.tolist(), "width": K.width, "height": K.height}))
-    code = main(
-        [
-            "grasp",
-            "--rgb",
-            str(d / "color.png"),
-            "--depth",
-            str(d / "depth.png"),
-            "--intrinsics",
-            str(K_json),
-            "--masks",
-            str(d / "label.png"),
             "--depth-source",
             "raw",
             "--T-base-cam",
@@ -124,8 +107,12 @@ def test_graspnet_layout_with_base_pose(tmp_path, scene):
         ]
     )
     assert code == 0
+    K = frame.intrinsics
     doc = _check_outputs(out, inst.masks[0], K)
     assert doc["plan"]["segments"][0]["name"] == "pre_grasp"
+    assert any("factor_depth" in n for n in doc["notes"])
+    # the objects' geometry is in metres: a 30 mm cylinder, not 120 mm (which a 1000 scale would give)
+    assert doc["objects"][0]["radius_m"] == pytest.approx(0.03, abs=0.004)
 
 
 def test_all_missing_depth_is_a_refusal_not_an_error(tmp_path, scene):

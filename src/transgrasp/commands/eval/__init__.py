@@ -5,21 +5,10 @@ Each module defines ``register(subparsers)`` and adds one ``transgrasp eval <nam
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import pkgutil
 from typing import Any
+
+from transgrasp.commands._group import register_group
 
 
 def register(sub: Any) -> None:
-    parser = sub.add_parser("eval", help="evaluate a stage (det, depth, grasp) on a dataset")
-    group = parser.add_subparsers(dest="eval_command", metavar="STAGE")
-    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        if not info.name.startswith("_"):
-            importlib.import_module(f"{__name__}.{info.name}").register(group)
-    parser.set_defaults(func=lambda args: _missing(parser, args))
-
-
-def _missing(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    parser.print_help()
-    return 2
+    register_group(sub, "eval", "evaluate a stage (det, depth, grasp) on a dataset", __name__, __path__)

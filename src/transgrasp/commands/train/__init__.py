@@ -5,21 +5,10 @@ Each module defines ``register(subparsers)`` and adds one ``transgrasp train <na
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import pkgutil
 from typing import Any
+
+from transgrasp.commands._group import register_group
 
 
 def register(sub: Any) -> None:
-    parser = sub.add_parser("train", help="train a network (det, depth) with the shared loop")
-    group = parser.add_subparsers(dest="train_command", metavar="STAGE")
-    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        if not info.name.startswith("_"):
-            importlib.import_module(f"{__name__}.{info.name}").register(group)
-    parser.set_defaults(func=lambda args: _missing(parser, args))
-
-
-def _missing(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    parser.print_help()
-    return 2
+    register_group(sub, "train", "train a network (det, depth) with the shared loop", __name__, __path__)
