@@ -65,3 +65,22 @@ def test_missing_stage_inputs_raise(scene):
         _gt_pipeline()(frame, instances=inst)
     with pytest.raises(InputError, match="needs a segmenter"):
         Pipeline(PipelineConfig(segmentation="network", depth="raw"))
+
+
+def test_shipped_networks_run_at_any_resolution():
+    """1280x720 in (not the networks' own size): every image output comes back at 1280x720."""
+    from transgrasp.assets import DEPTH_LITE, DET_LITE, shipped
+
+    assert shipped(DET_LITE) and shipped(DEPTH_LITE), "the package must ship det_lite and depth_lite weights"
+    from transgrasp.core.io import cv2
+
+    small, _, _ = cylinder_frame(size=(320, 180))  # 16:9, upsampled (cheaper than ray casting 1280x720)
+    rgb = cv2().resize(small.rgb, (1280, 720), interpolation=cv2().INTER_LINEAR)
+    depth = cv2().resize(small.depth_m, (1280, 720), interpolation=cv2().INTER_NEAREST)
+    frame = RGBDFrame(rgb, depth, small.intrinsics.scaled(1280, 720), T_base_cam=small.T_base_cam)
+    res = Pipeline.from_pretrained()(frame)
+    assert res.depth_completed_m.shape == (720, 1280)
+    assert res.instances.masks.shape[1:] == (720, 1280) and res.edge_map.shape == (720, 1280)
+    assert res.status in ("ok", "refused")
+    assert res.status == "ok" or res.reasons  # a refusal always says why
+    assert {"segmentation", "depth", "total"} <= set(res.timings_s)
