@@ -100,9 +100,9 @@ def run_demo(
     console: Console | None = None,
 ) -> DemoResult:
     """Run the demo into ``out_dir``; returns where everything went and how the trial ended."""
+    from transgrasp.assets import DEPTH_LITE, DET_LITE, shipped
     from transgrasp.labware import render_catalogue_png
-    from transgrasp.perception.inference import SHIPPED_WEIGHTS as SHIPPED_DET
-    from transgrasp.pipeline import SHIPPED_DEPTH_WEIGHTS, PipelineConfig
+    from transgrasp.pipeline import PipelineConfig
     from transgrasp.sim.campaign import generate_scene
     from transgrasp.sim.trial import default_execution_config
 
@@ -121,8 +121,7 @@ def run_demo(
     T_base_cam = RigidTransform(T_wc.rotation, T_wc.translation, from_frame="cam", to_frame="base")
     frame = RGBDFrame(sample.rgb, sample.depth_raw_m, scene.intrinsics, T_base_cam=T_base_cam)
 
-    have_det = (Path(SHIPPED_DET) / "model.safetensors").is_file()
-    have_depth = (Path(SHIPPED_DEPTH_WEIGHTS) / "model.safetensors").is_file()
+    have_det, have_depth = shipped(DET_LITE), shipped(DEPTH_LITE)
     cfg = PipelineConfig(
         segmentation="given",  # detected below (or ground truth) so the liquids can be matched to instances
         depth="network" if have_depth else "given",

@@ -30,8 +30,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from transgrasp.assets import DEPTH_LITE
-from transgrasp.core.errors import CheckpointError, InputError
+from transgrasp.core.errors import InputError
 from transgrasp.core.frame import RGBDFrame
 from transgrasp.core.grasp import Grasp, GraspGroup
 from transgrasp.core.instances import Instances
@@ -48,10 +47,7 @@ from transgrasp.grasp import (
     vessel_com,
 )
 
-__all__ = ["SHIPPED_DEPTH_WEIGHTS", "ObjectResult", "Pipeline", "PipelineConfig", "PipelineResult"]
-
-#: Folder of the depth-completion network shipped with the package (``model.safetensors`` + ``config.yaml``).
-SHIPPED_DEPTH_WEIGHTS = DEPTH_LITE
+__all__ = ["ObjectResult", "Pipeline", "PipelineConfig", "PipelineResult"]
 
 
 @dataclass
@@ -247,13 +243,6 @@ class Pipeline:
         if config.depth == "network":
             from transgrasp.depth.inference import Completer
 
-            if depth_weights is None:
-                depth_weights = SHIPPED_DEPTH_WEIGHTS
-                if not (depth_weights / "model.safetensors").is_file():
-                    raise CheckpointError(
-                        f"no shipped depth-completion weights in {depth_weights}; pass depth_weights= (CLI: "
-                        "--depth-weights RUN from `transgrasp train depth`) or use depth='classical' / 'raw'"
-                    )
             completer = Completer.from_pretrained(depth_weights, device=device)
         return cls(config, segmenter=segmenter, completer=completer)
 

@@ -166,13 +166,24 @@ class Completer:
                    cfg=cfg.completer)
 
     @classmethod
-    def from_pretrained(cls, path: str | Path, *, device: str | None = None) -> Completer:
+    def from_pretrained(cls, path: str | Path | None = None, *, device: str | None = None) -> Completer:
         """Load a completer from a run folder, checkpoint folder or ``.safetensors`` file.
 
+        ``path=None`` loads the model shipped with the package (``transgrasp.assets.DEPTH_LITE``).
         The architecture comes from the ``config.yaml`` next to the weights (a run folder's, or the
         first one found walking up from the file); weights load through safetensors only.
         """
+        from transgrasp.assets import DEPTH_LITE, shipped
+        from transgrasp.core.errors import CheckpointError
         from transgrasp.training.checkpoint import load_weights, resolve_weights_path
+
+        if path is None:
+            if not shipped(DEPTH_LITE):
+                raise CheckpointError(
+                    f"no shipped depth-completion weights in {DEPTH_LITE}; pass a run from `transgrasp train depth` "
+                    "(CLI: --depth-weights RUN) or use the classical fill / raw depth"
+                )
+            path = DEPTH_LITE
 
         weights = resolve_weights_path(path)
         cfg = load_depth_config_near(weights)

@@ -200,21 +200,12 @@ _COMPLETERS: dict[str, Any] = {}
 
 
 def completer_for(weights: str | None) -> Any:
-    """The depth completer of ``--depth completed`` (cached per weights path); InputError when none is there."""
-    from pathlib import Path
-
-    from transgrasp.assets import DEPTH_LITE
+    """The depth completer of ``--depth completed`` (cached per weights path; None = the shipped model)."""
     from transgrasp.depth import Completer
 
-    path = Path(weights) if weights else DEPTH_LITE
-    if not path.exists():
-        raise InputError(
-            f"--depth completed needs depth-completion weights; {path} does not exist. Pass --completion-weights RUN "
-            "(a `transgrasp train depth` run) or use --depth gt|raw"
-        )
-    key = str(path.resolve())
+    key = str(weights)
     if key not in _COMPLETERS:
-        _COMPLETERS[key] = Completer.from_pretrained(path)
+        _COMPLETERS[key] = Completer.from_pretrained(weights)
     return _COMPLETERS[key]
 
 

@@ -35,10 +35,9 @@ def register(sub: Any) -> None:
 
 
 def _shipped_weights() -> Path | None:
-    from importlib import resources
+    from transgrasp.assets import DEPTH_LITE, shipped
 
-    path = Path(str(resources.files("transgrasp"))) / "assets" / "weights" / "depth_lite"
-    return path if (path / "model.safetensors").is_file() else None
+    return DEPTH_LITE if shipped(DEPTH_LITE) else None
 
 
 def run(args: argparse.Namespace) -> int:

@@ -34,18 +34,9 @@ def register(sub: Any) -> None:
 
 
 def _completer(weights: Path | None) -> Any:
-    from importlib import resources
-
-    from transgrasp.core.errors import InputError
     from transgrasp.depth.inference import Completer
 
-    path = weights
-    if path is None:
-        shipped = Path(str(resources.files("transgrasp"))) / "assets" / "weights" / "depth_lite"
-        if not shipped.exists():
-            raise InputError("--depth completed needs --depth-weights PATH (no shipped depth model found)")
-        path = shipped
-    return Completer.from_pretrained(path)
+    return Completer.from_pretrained(weights)  # None: the shipped model, or a clear error
 
 
 def run(args: argparse.Namespace) -> int:
