@@ -2,10 +2,10 @@
 
 Layout::
 
-    ROOT/scenes/scene_<XXXX>/<camera>/rgb/<FFFF>.png      camera = realsense or kinect
-    ROOT/scenes/scene_<XXXX>/<camera>/depth/<FFFF>.png    uint16, depth units per metre = factor_depth
-    ROOT/scenes/scene_<XXXX>/<camera>/label/<FFFF>.png    object index + 1 per pixel, 0 = background
-    ROOT/scenes/scene_<XXXX>/<camera>/meta/<FFFF>.mat     intrinsic_matrix (3x3), factor_depth,
+    ROOT/scenes/scene_<NNNN>/<camera>/rgb/<FFFF>.png      camera = realsense or kinect
+    ROOT/scenes/scene_<NNNN>/<camera>/depth/<FFFF>.png    uint16, depth units per metre = factor_depth
+    ROOT/scenes/scene_<NNNN>/<camera>/label/<FFFF>.png    object index + 1 per pixel, 0 = background
+    ROOT/scenes/scene_<NNNN>/<camera>/meta/<FFFF>.mat     intrinsic_matrix (3x3), factor_depth,
                                                           cls_indexes (object index + 1), poses (3, 4, N)
 
 Splits follow graspnetAPI: train = scenes 0-99, test = 100-189 (seen 100-129,
@@ -37,7 +37,7 @@ GRASPNET_SPLITS: dict[str, range] = {
 }
 NUM_OBJECTS = 88
 
-GRASPNET_LAYOUT = """  ROOT/scenes/scene_XXXX/{realsense,kinect}/rgb/FFFF.png, depth/FFFF.png (uint16),
+GRASPNET_LAYOUT = """  ROOT/scenes/scene_NNNN/{realsense,kinect}/rgb/FFFF.png, depth/FFFF.png (uint16),
   label/FFFF.png (object index + 1), meta/FFFF.mat (intrinsic_matrix, factor_depth, cls_indexes, poses)"""
 
 
