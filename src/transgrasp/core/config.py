@@ -113,7 +113,8 @@ def from_dict(cls: type[C], data: dict[str, Any], _where: str = "") -> C:
     return cls(**kwargs)
 
 
-def load_yaml(cls: type[C], path: str | Path) -> C:
+def read_yaml_mapping(path: str | Path) -> dict[str, Any]:
+    """A YAML file's top-level mapping (empty file = ``{}``), with errors that name the file."""
     import yaml
 
     path = Path(path)
@@ -125,7 +126,12 @@ def load_yaml(cls: type[C], path: str | Path) -> C:
         raise InputError(f"{path}: invalid YAML ({exc})") from exc
     if not isinstance(data, dict):
         raise InputError(f"{path}: a config file must be a YAML mapping")
-    return from_dict(cls, data, _where=path.name)
+    return data
+
+
+def load_yaml(cls: type[C], path: str | Path) -> C:
+    path = Path(path)
+    return from_dict(cls, read_yaml_mapping(path), _where=path.name)
 
 
 def save_yaml(cfg: Any, path: str | Path) -> None:

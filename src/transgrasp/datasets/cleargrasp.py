@@ -74,31 +74,49 @@ def _find_folders(root: Path, marker: str, layout: str, what: str) -> list[Path]
     return found
 
 
-def _sample(sid: str, rgb: np.ndarray, raw: np.ndarray | None, gt: np.ndarray, intr: CameraIntrinsics,
-            masks: np.ndarray, meta: dict[str, Any], object_ids: np.ndarray | None = None) -> Sample:
+def _sample(
+    sid: str,
+    rgb: np.ndarray,
+    raw: np.ndarray | None,
+    gt: np.ndarray,
+    intr: CameraIntrinsics,
+    masks: np.ndarray,
+    meta: dict[str, Any],
+    object_ids: np.ndarray | None = None,
+) -> Sample:
     n = masks.shape[0]
     return Sample(
-        sample_id=sid, rgb=rgb, depth_raw_m=raw, depth_gt_m=gt, normals_gt=None, intrinsics=intr, masks=masks,
+        sample_id=sid,
+        rgb=rgb,
+        depth_raw_m=raw,
+        depth_gt_m=gt,
+        normals_gt=None,
+        intrinsics=intr,
+        masks=masks,
         labels=np.ones(n, dtype=np.int64),
         object_ids=object_ids if object_ids is not None else np.arange(1, n + 1, dtype=np.int64),
-        label_names=("transparent",) * n, transparent=np.ones(n, dtype=bool), meta=meta,
+        label_names=("transparent",) * n,
+        transparent=np.ones(n, dtype=bool),
+        meta=meta,
     )
 
 
-class ClearGraspRealDataset:
-    """ClearGrasp real captures: raw depth = transparent-scene depth, GT = opaque-scene depth."""
+class _ClearGraspFolders:
+    """What both ClearGrasp readers share: samples found as ``(sample_id, folder, file key)`` items."""
 
-    def __init__(self, root: str | Path, min_area_px: int = 1) -> None:
-        self.root = require_dir(root, "ClearGrasp real", REAL_LAYOUT)
-        self.min_area_px = int(min_area_px)
-        self._items: list[tuple[str, Path, str]] = []
-        for folder in _find_folders(self.root, "camera_intrinsics.yaml", REAL_LAYOUT, "ClearGrasp real"):
+    root: Path
+    _items: list[tuple[str, Path, str]]
+
+    def _index(self, marker: str, pattern: str, suffix: str, layout: str, what: str) -> None:
+        """Index every ``pattern`` file (key = its name less ``suffix``) in the folders that hold ``marker``."""
+        self._items = []
+        for folder in _find_folders(self.root, marker, layout, what):
             rel = folder.relative_to(self.root).as_posix()
-            for img in sorted(folder.glob("*-transparent-rgb-img.jpg")):
-                key = img.name[: -len("-transparent-rgb-img.jpg")]
+            for img in sorted(folder.glob(pattern)):
+                key = img.name[: -len(suffix)]
                 self._items.append((f"{rel}/{key}" if rel != "." else key, folder, key))
         if not self._items:
-            raise InputError(f"no *-transparent-rgb-img.jpg under {self.root}\nexpected layout:\n{REAL_LAYOUT}")
+            raise InputError(f"no {pattern} under {self.root}\nexpected layout:\n{layout}")
 
     @property
     def ids(self) -> list[str]:
@@ -111,18 +129,38 @@ class ClearGraspRealDataset:
     def __len__(self) -> int:
         return len(self._items)
 
+
+class ClearGraspRealDataset(_ClearGraspFolders):
+    """ClearGrasp real captures: raw depth = transparent-scene depth, GT = opaque-scene depth."""
+
+    def __init__(self, root: str | Path, min_area_px: int = 1) -> None:
+        self.root = require_dir(root, "ClearGrasp real", REAL_LAYOUT)
+        self.min_area_px = int(min_area_px)
+        self._index(
+            "camera_intrinsics.yaml",
+            "*-transparent-rgb-img.jpg",
+            "-transparent-rgb-img.jpg",
+            REAL_LAYOUT,
+            "ClearGrasp real",
+        )
+
     def __getitem__(self, index: int) -> Sample:
         i = check_index(index, len(self), "ClearGraspRealDataset")
         sid, folder, key = self._items[i]
-        paths = {s: require_file(folder / f"{key}-{s}", "ClearGrasp real", REAL_LAYOUT)
-                 for s in ("transparent-rgb-img.jpg", "transparent-depth-img.exr", "opaque-depth-img.exr", "mask.png")}
+        paths = {
+            s: require_file(folder / f"{key}-{s}", "ClearGrasp real", REAL_LAYOUT)
+            for s in ("transparent-rgb-img.jpg", "transparent-depth-img.exr", "opaque-depth-img.exr", "mask.png")
+        }
         rgb = read_rgb(paths["transparent-rgb-img.jpg"])
         shape = rgb.shape[:2]
         raw = read_depth_exr(paths["transparent-depth-img.exr"])
         gt = read_depth_exr(paths["opaque-depth-img.exr"])
         mask = _read_mask(paths["mask.png"])
-        for p, arr in ((paths["transparent-depth-img.exr"], raw), (paths["opaque-depth-img.exr"], gt),
-                       (paths["mask.png"], mask)):
+        for p, arr in (
+            (paths["transparent-depth-img.exr"], raw),
+            (paths["opaque-depth-img.exr"], gt),
+            (paths["mask.png"], mask),
+        ):
             _check_size(p, arr, shape)
         intr = CameraIntrinsics.from_cleargrasp_yaml(folder / "camera_intrinsics.yaml", width=shape[1], height=shape[0])
         meta = {"folder": str(folder), "key": key}
@@ -141,12 +179,18 @@ def cleargrasp_synthetic_intrinsics(info: dict[str, Any], width: int, height: in
         W0, H0 = int(info["image"]["width_px"]), int(info["image"]["height_px"])
     except (KeyError, TypeError, ValueError) as exc:
         raise InputError(f"ClearGrasp json lacks camera.field_of_view or image size ({exc})") from exc
-    intr = CameraIntrinsics(fx=(W0 / 2) / math.tan(fov_x / 2), fy=(H0 / 2) / math.tan(fov_y / 2),
-                            cx=(W0 - 1) / 2, cy=(H0 - 1) / 2, width=W0, height=H0)
+    intr = CameraIntrinsics(
+        fx=(W0 / 2) / math.tan(fov_x / 2),
+        fy=(H0 / 2) / math.tan(fov_y / 2),
+        cx=(W0 - 1) / 2,
+        cy=(H0 - 1) / 2,
+        width=W0,
+        height=H0,
+    )
     return intr if (width, height) == (W0, H0) else intr.scaled(width, height)
 
 
-class ClearGraspSyntheticDataset:
+class ClearGraspSyntheticDataset(_ClearGraspFolders):
     """ClearGrasp synthetic renders.
 
     Args:
@@ -159,35 +203,19 @@ class ClearGraspSyntheticDataset:
         self.root = require_dir(root, "ClearGrasp synthetic", SYN_LAYOUT)
         self.raw_from_gt = raw_from_gt
         self.min_area_px = int(min_area_px)
-        self._items: list[tuple[str, Path, str]] = []
-        for folder in _find_folders(self.root, "rgb-imgs", SYN_LAYOUT, "ClearGrasp synthetic"):
-            rel = folder.relative_to(self.root).as_posix()
-            for img in sorted((folder / "rgb-imgs").glob("*-rgb.jpg")):
-                key = img.name[: -len("-rgb.jpg")]
-                self._items.append((f"{rel}/{key}" if rel != "." else key, folder, key))
-        if not self._items:
-            raise InputError(f"no rgb-imgs/*-rgb.jpg under {self.root}\nexpected layout:\n{SYN_LAYOUT}")
-
-    @property
-    def ids(self) -> list[str]:
-        return [s for s, _, _ in self._items]
-
-    @property
-    def categories(self) -> dict[int, str]:
-        return dict(CATEGORIES)
-
-    def __len__(self) -> int:
-        return len(self._items)
+        self._index("rgb-imgs", "rgb-imgs/*-rgb.jpg", "-rgb.jpg", SYN_LAYOUT, "ClearGrasp synthetic")
 
     def __getitem__(self, index: int) -> Sample:
         i = check_index(index, len(self), "ClearGraspSyntheticDataset")
         sid, folder, key = self._items[i]
         rgb = read_rgb(folder / "rgb-imgs" / f"{key}-rgb.jpg")
         shape = rgb.shape[:2]
-        depth_path = require_file(folder / "depth-imgs-rectified" / f"{key}-depth-rectified.exr", "ClearGrasp depth",
-                                  SYN_LAYOUT)
-        seg_path = require_file(folder / "segmentation-masks" / f"{key}-segmentation-mask.png", "ClearGrasp mask",
-                                SYN_LAYOUT)
+        depth_path = require_file(
+            folder / "depth-imgs-rectified" / f"{key}-depth-rectified.exr", "ClearGrasp depth", SYN_LAYOUT
+        )
+        seg_path = require_file(
+            folder / "segmentation-masks" / f"{key}-segmentation-mask.png", "ClearGrasp mask", SYN_LAYOUT
+        )
         json_path = require_file(folder / "json-files" / f"{key}-masks.json", "ClearGrasp json", SYN_LAYOUT)
         gt = read_depth_exr(depth_path)
         seg = _read_mask(seg_path)
@@ -214,6 +242,9 @@ class ClearGraspSyntheticDataset:
         else:
             masks = masks_from_binary(seg, self.min_area_px)
         raw = np.where(seg, 0.0, gt).astype(np.float32) if self.raw_from_gt else None
-        meta = {"folder": str(folder), "key": key, "depth_raw_source": "gt_with_transparent_removed"
-                if self.raw_from_gt else None}
+        meta = {
+            "folder": str(folder),
+            "key": key,
+            "depth_raw_source": "gt_with_transparent_removed" if self.raw_from_gt else None,
+        }
         return _sample(sid, rgb, raw, gt, intr, masks, meta, object_ids)

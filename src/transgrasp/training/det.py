@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from transgrasp.core.config import apply_overrides, from_dict, to_dict
+from transgrasp.core.config import apply_overrides, from_dict, read_yaml_mapping, to_dict
 from transgrasp.core.errors import InputError
 from transgrasp.core.instances import Instances
 from transgrasp.perception.config import DetModelConfig, resolve_model_config
@@ -84,20 +84,9 @@ def _merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
 
 def load_run_config(paths: Sequence[str | Path], overrides: Sequence[str] = ()) -> DetRunConfig:
     """Defaults, then each YAML file deep-merged in order (later files win), then ``a.b=value`` overrides."""
-    import yaml
-
     data: dict[str, Any] = to_dict(DetRunConfig())
     for path in paths:
-        path = Path(path)
-        if not path.is_file():
-            raise InputError(f"config file not found: {path}")
-        try:
-            layer = yaml.safe_load(path.read_text()) or {}
-        except yaml.YAMLError as exc:
-            raise InputError(f"{path}: invalid YAML ({exc})") from exc
-        if not isinstance(layer, dict):
-            raise InputError(f"{path}: a config file must be a YAML mapping")
-        data = _merge(data, layer)
+        data = _merge(data, read_yaml_mapping(path))
     return apply_overrides(from_dict(DetRunConfig, data), list(overrides))
 
 
