@@ -35,7 +35,14 @@ from transgrasp.core.frame import RGBDFrame
 from transgrasp.core.grasp import Grasp, GraspGroup
 from transgrasp.core.instances import Instances
 from transgrasp.execution.config import ExecutionConfig
-from transgrasp.geometry import ObjectGeometry, PointCloud, backproject, fit_object_frame, normals_from_depth
+from transgrasp.geometry import (
+    ObjectGeometry,
+    PointCloud,
+    backproject,
+    fit_object_frame,
+    fit_plane_ransac,
+    normals_from_depth,
+)
 from transgrasp.grasp import (
     RefineConfig,
     Refusal,
@@ -47,7 +54,7 @@ from transgrasp.grasp import (
     vessel_com,
 )
 
-__all__ = ["ObjectResult", "Pipeline", "PipelineConfig", "PipelineResult"]
+__all__ = ["ObjectResult", "Pipeline", "PipelineConfig", "PipelineResult", "largest_depth_group"]
 
 
 @dataclass
@@ -67,6 +74,12 @@ class PipelineConfig:
     """Erode each mask by this many pixels before back-projection so edge pixels of the background stay out."""
     min_object_points: int = 60
     """Objects with fewer valid 3-D points are reported as too small to grasp safely."""
+    below_table_m: float = 0.005
+    """Mask pixels whose point lies more than this below the table plane are background seen through or past
+    the glass (nothing of an object standing on the table is below it) and are dropped (0 = keep them)."""
+    depth_gap_m: float = 0.03
+    """A mask whose depths split into groups separated by more than this gap holds more than the object (the
+    wall or another vessel behind it); only the largest group is kept (0 = keep every depth)."""
     max_scene_points: int = 20000
     """Scene points used for collision checks (randomly subsampled, seeded)."""
     normals: Literal["image", "knn"] = "image"
@@ -189,6 +202,25 @@ class PipelineResult:
         return doc
 
 
+def largest_depth_group(depths_m: np.ndarray, gap_m: float) -> np.ndarray:
+    """Boolean keep-mask of the largest group of ``depths_m`` with no gap wider than ``gap_m`` inside it.
+
+    Sorting the depths and cutting wherever two neighbours differ by more than ``gap_m`` splits a mask's
+    pixels into surfaces at distinct distances; a glass vessel's surface is continuous in depth, so
+    the largest group is the vessel and the others are what its mask leaked onto.
+    """
+    d = np.asarray(depths_m, dtype=np.float64).reshape(-1)
+    if d.size == 0:
+        return np.zeros(0, bool)
+    order = np.argsort(d, kind="stable")
+    cuts = np.flatnonzero(np.diff(d[order]) > gap_m) + 1
+    bounds = np.concatenate([[0], cuts, [d.size]])
+    k = int(np.argmax(np.diff(bounds)))
+    keep = np.zeros(d.size, bool)
+    keep[order[bounds[k] : bounds[k + 1]]] = True
+    return keep
+
+
 class _Timer:
     def __init__(self) -> None:
         self.timings: dict[str, float] = {}
@@ -277,46 +309,70 @@ class Pipeline:
         return result.depth_m  # type: ignore[no-any-return]
 
     def _object_cloud(
-        self, depth: np.ndarray, frame: RGBDFrame, mask: np.ndarray
+        self, depth: np.ndarray, frame: RGBDFrame, mask: np.ndarray, table: TablePlane | None = None
     ) -> tuple[PointCloud | None, str | None]:
         """The object's points and normals from the pixels of its (eroded) mask.
 
-        Image-space normals are computed on the mask's bounding box (plus a margin) with the
-        intrinsics shifted to the crop, not on the whole frame: same numbers, a fraction of the cost.
+        Pixels that cannot be the object are dropped first: points below the table plane, and
+        depths separated from the mask's largest depth group by more than ``depth_gap_m``
+        (see :func:`largest_depth_group`).
+
+        Image-space normals come from the kept pixels only (their neighbours outside the mask or
+        dropped are treated as missing, so one-sided differences are used at the border).
         """
         from transgrasp.core.camera import CameraIntrinsics
         from transgrasp.core.io import cv2
 
         cfg = self.config
-        m = mask
+        if not mask.any():
+            return None, "the mask is empty"
+        # everything below runs on the mask's bounding box (plus a margin) with the intrinsics shifted to
+        # the crop: the same numbers as on the whole frame, at a fraction of the cost
+        H, W = depth.shape
+        rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+        y0, y1 = max(rows[0] - 3, 0), min(rows[-1] + 4, H)
+        x0, x1 = max(cols[0] - 3, 0), min(cols[-1] + 4, W)
+        K = frame.intrinsics
+        K_crop = CameraIntrinsics(K.fx, K.fy, K.cx - x0, K.cy - y0, x1 - x0, y1 - y0)
+        crop = depth[y0:y1, x0:x1]
+        m = mask[y0:y1, x0:x1]
         if cfg.mask_erosion_px > 0:
             k = 2 * cfg.mask_erosion_px + 1
-            eroded = cv2().erode(mask.astype(np.uint8), np.ones((k, k), np.uint8)) > 0
+            eroded = cv2().erode(m.astype(np.uint8), np.ones((k, k), np.uint8)) > 0
             if eroded.sum() >= cfg.min_object_points:
                 m = eroded
-        valid = m & (depth > 0)
+        valid = m & (crop > 0)
+        if table is not None and cfg.below_table_m > 0 and valid.any():
+            keep = table.height_of(backproject(crop, K_crop, mask=valid)) >= -cfg.below_table_m
+            valid[valid] = keep
+        if cfg.depth_gap_m > 0 and valid.any():
+            valid[valid] = largest_depth_group(crop[valid], cfg.depth_gap_m)
         if valid.sum() < cfg.min_object_points:
             return None, (
                 f"only {int(valid.sum())} pixels with depth inside the mask (need {cfg.min_object_points}); "
                 "the depth there is missing — a grasp cannot be checked"
             )
         if cfg.normals == "knn":
-            return PointCloud(backproject(depth, frame.intrinsics, mask=valid), None, "cam").with_knn_normals(
-                k=16
-            ), None
-        ys, xs = np.nonzero(valid)
-        H, W = depth.shape
-        y0, y1 = max(ys.min() - 2, 0), min(ys.max() + 3, H)
-        x0, x1 = max(xs.min() - 2, 0), min(xs.max() + 3, W)
-        K = frame.intrinsics
-        K_crop = CameraIntrinsics(K.fx, K.fy, K.cx - x0, K.cy - y0, x1 - x0, y1 - y0)
-        crop = depth[y0:y1, x0:x1]
-        normals = normals_from_depth(crop, K_crop)
-        sel = valid[y0:y1, x0:x1] & np.isfinite(normals).all(axis=-1)
+            return PointCloud(backproject(crop, K_crop, mask=valid), None, "cam").with_knn_normals(k=16), None
+        # the depth outside the kept pixels is zeroed so no normal straddles a dropped pixel
+        normals = normals_from_depth(np.where(valid, crop, 0).astype(np.float32), K_crop)
+        sel = valid & np.isfinite(normals).all(axis=-1)
         if sel.sum() < cfg.min_object_points:
             return None, f"only {int(sel.sum())} pixels inside the mask have a defined surface normal"
         pts = backproject(crop, K_crop, mask=sel)
         return PointCloud(pts, normals[sel].astype(np.float64), "cam"), None
+
+    def _fit_table(self, points: np.ndarray, frame: RGBDFrame, notes: list[str]) -> TablePlane:
+        """The support plane from the background cloud: RANSAC (a wall or distractors don't tilt it), normal
+        toward the camera; with a ``T_base_cam`` the plane must lie within 30 degrees of the base's horizontal."""
+        up = None if frame.T_base_cam is None else frame.T_base_cam.rotation[2, :]  # base z in the camera frame
+        normal, offset, inliers = fit_plane_ransac(points, threshold_m=0.005, seed=self.config.seed, up_hint=up)
+        if offset < 0:  # height(p) = normal . p + offset: the camera (the origin) is above the table
+            normal, offset = -normal, -offset
+        share = float(inliers.mean())
+        if share < 0.2:
+            notes.append(f"the fitted table plane holds only {100 * share:.0f}% of the background points")
+        return TablePlane(normal, offset, "cam")
 
     # ------------------------------------------------------------------ call
     def __call__(
@@ -375,14 +431,14 @@ class Pipeline:
                 background = (depth > 0) & ~inst.masks.any(axis=0)
                 if table is None and background.sum() >= 200:
                     try:
-                        table = TablePlane.fit(backproject(depth, frame.intrinsics, mask=background))
+                        table = self._fit_table(backproject(depth, frame.intrinsics, mask=background), frame, notes)
                     except InputError as exc:
                         notes.append(f"no table plane fitted ({exc}); table collisions not checked")
                 elif table is None:
                     notes.append("too little background depth to fit the table plane; table collisions not checked")
                 up = table.normal if table is not None else None
                 for obj in objects:
-                    cloud, why = self._object_cloud(depth, frame, inst.masks[obj.index])
+                    cloud, why = self._object_cloud(depth, frame, inst.masks[obj.index], table)
                     if cloud is None:
                         obj.skipped = why
                         continue

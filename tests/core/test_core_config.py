@@ -48,3 +48,16 @@ def test_overrides():
     assert cfg.optim.lr == 0.5 and cfg.steps == 3
     with pytest.raises(InputError, match="no key"):
         apply_overrides(Run(), ["optim.mom=1"])
+
+
+def test_layered_configs_merge_in_order_then_overrides(tmp_path):
+    from transgrasp.core.config import load_layered
+
+    (tmp_path / "a.yaml").write_text("name: a\nsteps: 5\noptim: {lr: 0.1, kind: adamw}\n")
+    (tmp_path / "b.yaml").write_text("steps: 7\noptim: {lr: 0.01}\n")
+    cfg = load_layered(Run, [tmp_path / "a.yaml", tmp_path / "b.yaml"], ["optim.lr=0.5"])
+    # b overrides a key by key (optim.kind survives), the override wins last, untouched keys keep defaults
+    assert (cfg.name, cfg.steps, cfg.optim.kind, cfg.optim.lr, cfg.size) == ("a", 7, "adamw", 0.5, (320, 240))
+    (tmp_path / "bad.yaml").write_text("optim: {lrr: 1}\n")
+    with pytest.raises(InputError, match="lrr"):
+        load_layered(Run, [tmp_path / "a.yaml", tmp_path / "bad.yaml"])

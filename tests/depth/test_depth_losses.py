@@ -120,3 +120,25 @@ def test_loss_of_a_half_precision_prediction_is_finite():
     total, _ = depth_completion_loss(pred, batch, DepthLossConfig())
     total.backward()
     assert torch.isfinite(total) and torch.all(torch.isfinite(pred.grad))
+
+
+def test_normal_object_weight_is_a_weighted_mean_over_the_glass():
+    """With the glass weighted w, the loss is (Σ_bg e + w Σ_obj e) / (n_bg + w n_obj) over pixels with both normals."""
+    flat = torch.full((1, 1, 12, 16), 0.6)
+    v, u = torch.meshgrid(torch.arange(12.0), torch.arange(16.0), indexing="ij")
+    pred = (0.6 + 0.004 * u + 0.002 * v * (u > 7)).view(1, 1, 12, 16)  # two differently tilted halves
+    obj = torch.zeros(1, 1, 12, 16)
+    obj[..., 3:9, 4:12] = 1.0
+    n_p, v_p = normals_from_depth_t(pred, _K())
+    n_g, v_g = normals_from_depth_t(flat, _K())
+    err = (1.0 - (n_p * n_g).sum(1, keepdim=True))[v_p & v_g].numpy()
+    o = obj[v_p & v_g].numpy()
+    w = 8.0
+    by_hand = (err[o == 0].sum() + w * err[o == 1].sum()) / ((o == 0).sum() + w * (o == 1).sum())
+    weighted = float(normal_cosine_loss(pred, flat, _K(), weight=1.0 + (w - 1.0) * obj))
+    assert weighted == pytest.approx(by_hand, rel=1e-5)
+    assert float(normal_cosine_loss(pred, flat, _K())) == pytest.approx(err.mean(), rel=1e-5)
+    assert weighted != pytest.approx(err.mean(), rel=1e-2)  # the weight changes the answer here
+    cfg = DepthLossConfig(normal_weight=1.0, normal_object_weight=w, mgr_weight=0.0, l1_weight=0.0)
+    _, terms = depth_completion_loss(pred, {"depth_gt_m": flat, "obj_mask": obj, "K": _K()}, cfg)
+    assert terms["normal"] == pytest.approx(by_hand, rel=1e-5)

@@ -84,3 +84,58 @@ def test_shipped_networks_run_at_any_resolution():
     assert res.status in ("ok", "refused")
     assert res.status == "ok" or res.reasons  # a refusal always says why
     assert {"segmentation", "depth", "total"} <= set(res.timings_s)
+
+
+def test_largest_depth_group_keeps_the_continuous_surface():
+    from transgrasp.pipeline import largest_depth_group
+
+    d = np.array([0.50, 0.51, 0.52, 0.90, 0.53, 0.91, 0.515])
+    # sorted: .50 .51 .515 .52 .53 | gap .37 | .90 .91 -> five in the first group
+    keep = largest_depth_group(d, gap_m=0.03)
+    np.testing.assert_array_equal(keep, [True, True, True, False, True, False, True])
+    np.testing.assert_array_equal(largest_depth_group(d, gap_m=1.0), np.ones(7, bool))
+    assert largest_depth_group(np.zeros(0), 0.03).shape == (0,)
+
+
+def _geometry(frame, inst, depth, **cfg):
+    res = Pipeline(PipelineConfig(segmentation="given", depth="given", **cfg))(frame, instances=inst, depth_m=depth)
+    return res.objects[0].geometry
+
+
+def test_depth_behind_the_glass_is_dropped_from_the_object(scene):
+    """Mask pixels that see 30 cm past the glass (a wall behind it) must not stretch the fitted vessel."""
+    frame, inst, depth = scene
+    m = inst.masks[0]
+    ys, _ = np.nonzero(m)
+    top = m & (np.arange(m.shape[0])[:, None] < np.percentile(ys, 40))  # a contiguous patch: its normals are defined
+    seen_through = np.where(top, depth + 0.30, depth).astype(np.float32)
+    clean = _geometry(frame, inst, depth)
+    kept = _geometry(frame, inst, seen_through)
+    unfiltered = _geometry(frame, inst, seen_through, depth_gap_m=0.0, below_table_m=0.0)
+    assert kept.height == pytest.approx(clean.height, abs=0.02)
+    assert kept.radius == pytest.approx(0.03, abs=0.006)
+    assert np.linalg.norm(kept.centroid - clean.centroid) < 0.01
+    # the same frame without the filter: the far pixels pull the fit off
+    assert np.linalg.norm(unfiltered.centroid - clean.centroid) > 0.03 or abs(unfiltered.height - clean.height) > 0.05
+
+
+def test_points_below_the_table_are_dropped_from_the_object(scene):
+    """Pixels whose depth puts them 5 cm under the table (the bench seen through the glass) are not the object."""
+    frame, inst, depth = scene
+    m = inst.masks[0]
+    ys, _ = np.nonzero(m)
+    K, T = frame.intrinsics, frame.T_base_cam
+    n_cam, offset = T.rotation.T @ np.array([0.0, 0.0, 1.0]), T.translation[2]  # height(p) = n . p + offset
+    v, u = np.mgrid[0 : m.shape[0], 0 : m.shape[1]].astype(np.float64)
+    ray = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], -1)  # point = depth * ray
+    under = (-0.05 - offset) / (ray @ n_cam)  # depth at which each ray is 5 cm below the table
+    low = m & (v > np.percentile(ys, 85))
+    corrupted = np.where(low, under, depth).astype(np.float32)
+    pts = corrupted[low][:, None] * ray[low]
+    np.testing.assert_allclose(pts @ n_cam + offset, -0.05, atol=1e-4)  # the construction is right
+    clean = _geometry(frame, inst, depth)
+    kept = _geometry(frame, inst, corrupted, depth_gap_m=0.0)
+    unfiltered = _geometry(frame, inst, corrupted, depth_gap_m=0.0, below_table_m=0.0)
+    assert kept.height == pytest.approx(clean.height, abs=0.02)
+    assert np.linalg.norm(kept.centroid - clean.centroid) < 0.01
+    assert np.linalg.norm(unfiltered.centroid - clean.centroid) > 0.03 or abs(unfiltered.height - clean.height) > 0.05

@@ -16,7 +16,7 @@ from typing import Any, TypeVar
 
 from transgrasp.core.errors import InputError
 
-__all__ = ["apply_overrides", "from_dict", "load_yaml", "save_yaml", "to_dict"]
+__all__ = ["apply_overrides", "deep_merge", "from_dict", "load_layered", "load_yaml", "save_yaml", "to_dict"]
 
 C = TypeVar("C")
 
@@ -132,6 +132,26 @@ def read_yaml_mapping(path: str | Path) -> dict[str, Any]:
 def load_yaml(cls: type[C], path: str | Path) -> C:
     path = Path(path)
     return from_dict(cls, read_yaml_mapping(path), _where=path.name)
+
+
+def deep_merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``update`` merged in: nested mappings merge key by key, anything else is replaced."""
+    out = dict(base)
+    for k, v in update.items():
+        out[k] = deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def load_layered(cls: type[C], paths: typing.Sequence[str | Path], overrides: typing.Sequence[str] = ()) -> C:
+    """Defaults of ``cls``, then each YAML file deep-merged in order (later files win), then ``a.b=value`` overrides.
+
+    This is how a run layers a small recipe (e.g. a fine-tuning stage or an ablation variant) over a preset.
+    """
+    data: dict[str, Any] = to_dict(cls())
+    for path in paths:
+        data = deep_merge(data, read_yaml_mapping(Path(path)))
+    where = " + ".join(Path(p).name for p in paths) or cls.__name__
+    return apply_overrides(from_dict(cls, data, _where=where), list(overrides))
 
 
 def save_yaml(cfg: Any, path: str | Path) -> None:

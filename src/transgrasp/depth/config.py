@@ -62,6 +62,9 @@ class DepthLossConfig:
     """Extra L1 weight on pixels inside the transparent-object mask (1 = no emphasis)."""
     normal_weight: float = 0.1
     """Weight of the surface-normal cosine loss ``1 - cos(n_pred, n_gt)`` (normals from depth gradients)."""
+    normal_object_weight: float = 1.0
+    """Extra weight of the normal loss on transparent-object pixels (1 = every pixel counts the same).
+    The table dominates the pixel count, so without emphasis the loss barely sees the glass."""
     mgr_weight: float = 0.01
     """Weight of the Masked Geometric Retention loss."""
     mgr_alpha_high: float = 1.0

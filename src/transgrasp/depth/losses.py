@@ -91,8 +91,13 @@ def normals_from_depth_t(depth_m: Tensor, K: Tensor) -> tuple[Tensor, Tensor]:
     return n, valid
 
 
-def normal_cosine_loss(pred_m: Tensor, target_m: Tensor, K: Tensor, valid: Tensor | None = None) -> Tensor:
-    """Mean ``1 - cos(n_pred, n_gt)`` over pixels where both normals are defined (and ``valid``)."""
+def normal_cosine_loss(
+    pred_m: Tensor, target_m: Tensor, K: Tensor, valid: Tensor | None = None, weight: Tensor | None = None
+) -> Tensor:
+    """Mean ``1 - cos(n_pred, n_gt)`` over pixels where both normals are defined (and ``valid``).
+
+    ``weight`` (FloatTensor[B, 1, H, W]) makes it the weighted mean ``Σ w (1 - cos) / Σ w``.
+    """
     n_pred, v_pred = normals_from_depth_t(pred_m, K)
     n_gt, v_gt = normals_from_depth_t(target_m, K)
     m = v_pred & v_gt
@@ -100,7 +105,9 @@ def normal_cosine_loss(pred_m: Tensor, target_m: Tensor, K: Tensor, valid: Tenso
         m = m & valid.bool()
     cos = (n_pred * n_gt).sum(dim=1, keepdim=True)
     mf = m.to(pred_m.dtype)
-    return ((1.0 - cos) * mf).sum() / mf.sum().clamp_min(1.0)
+    if weight is not None:
+        mf = mf * weight
+    return ((1.0 - cos) * mf).sum() / mf.sum().clamp_min(1e-12 if weight is not None else 1.0)
 
 
 def gradient_magnitude(depth_m: Tensor) -> Tensor:
@@ -163,7 +170,11 @@ def depth_completion_loss(
     obj = batch["obj_mask"].to(pred_m.dtype)
     valid = gt > 0
     l1 = masked_l1(pred_m, gt, valid, weight=1.0 + (cfg.l1_object_weight - 1.0) * obj)
-    normal = normal_cosine_loss(pred_m, gt, batch["K"], valid) if cfg.normal_weight else pred_m.new_zeros(())
+    if cfg.normal_weight:
+        n_w = 1.0 + (cfg.normal_object_weight - 1.0) * obj if cfg.normal_object_weight != 1.0 else None
+        normal = normal_cosine_loss(pred_m, gt, batch["K"], valid, weight=n_w)
+    else:
+        normal = pred_m.new_zeros(())
     if cfg.mgr_weight:
         if cfg.mgr_on == "error":
             mgr = mgr_loss(pred_m - gt, obj, cfg.mgr_alpha_high, cfg.mgr_alpha_decay, valid=valid)

@@ -7,6 +7,7 @@ from transgrasp.geometry.fitting import (
     axis_line_from_normals,
     fit_circle,
     fit_object_frame,
+    fit_plane_ransac,
     pca_frame,
 )
 from transgrasp.geometry.normals import knn_normals, normals_from_depth, orient_toward
@@ -21,6 +22,7 @@ __all__ = [
     "check_mask",
     "fit_circle",
     "fit_object_frame",
+    "fit_plane_ransac",
     "knn_normals",
     "normals_from_depth",
     "orient_toward",

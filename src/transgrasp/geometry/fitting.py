@@ -35,6 +35,7 @@ __all__ = [
     "axis_line_from_normals",
     "fit_circle",
     "fit_object_frame",
+    "fit_plane_ransac",
     "pca_frame",
 ]
 
@@ -127,6 +128,74 @@ class ObjectGeometry:
             "circle_rms_m": None if not np.isfinite(self.circle_rms_m) else float(self.circle_rms_m),
             "n_points": int(self.n_points),
         }
+
+
+def fit_plane_ransac(
+    points: np.ndarray,
+    *,
+    threshold_m: float = 0.005,
+    iterations: int = 200,
+    seed: int = 0,
+    up_hint: np.ndarray | None = None,
+    max_tilt_deg: float = 30.0,
+    max_points: int = 4000,
+) -> tuple[np.ndarray, float, np.ndarray]:
+    """The dominant plane of a cloud: RANSAC on 3-point hypotheses, then least squares on its inliers.
+
+    A least-squares plane through "everything that is not an object" is pulled off by a back wall,
+    distractors and flying pixels; the plane with the most points within ``threshold_m`` is the
+    table. (Hand-written because neither scipy nor OpenCV offers a 3-D plane RANSAC, and a plane
+    needs 20 lines of numpy, not a new dependency.)
+
+    Args:
+        points: (N, 3) metres, N >= 3, finite.
+        threshold_m: inlier distance.
+        iterations: hypotheses (seeded, vectorised).
+        seed: RNG seed (the same cloud and seed give the same plane).
+        up_hint: optional (3,) direction the plane normal should be near (e.g. the robot base's up in
+            the camera frame); hypotheses tilted more than ``max_tilt_deg`` from it are discarded, so a
+            wall is never taken for the table.
+        max_points: hypotheses are scored on at most this many points (random subset).
+
+    Returns:
+        ``(normal (3,) unit, offset_m, inliers (N,) bool)`` with ``normal · p + offset_m = 0`` on the
+        plane; the normal's sign is the caller's to choose.
+
+    Raises:
+        InputError: too few or non-finite points, or no hypothesis satisfied ``up_hint``.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 3 or not np.all(np.isfinite(pts)):
+        raise InputError(f"plane points must be a finite (N>=3, 3) array, got shape {pts.shape}")
+    if threshold_m <= 0 or iterations < 1:
+        raise InputError(f"threshold_m must be > 0 and iterations >= 1, got {threshold_m}, {iterations}")
+    rng = np.random.default_rng(seed)
+    sub = pts if len(pts) <= max_points else pts[rng.choice(len(pts), max_points, replace=False)]
+    tri = sub[rng.integers(0, len(sub), size=(iterations, 3))]  # (I, 3 points, 3)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(n, axis=1)
+    ok = norm > 1e-12
+    if up_hint is not None:
+        up = np.asarray(up_hint, dtype=np.float64).reshape(3)
+        up = up / np.linalg.norm(up)
+        ok &= np.abs(n @ up) >= np.cos(np.deg2rad(max_tilt_deg)) * norm
+    if not ok.any():
+        raise InputError(
+            "no plane hypothesis fits: the points are collinear or none is within "
+            f"{max_tilt_deg} degrees of the given up direction"
+        )
+    n = n[ok] / norm[ok, None]
+    d = -np.einsum("ij,ij->i", n, tri[ok, 0])
+    counts = (np.abs(sub @ n.T + d) < threshold_m).sum(axis=0)
+    best = int(np.argmax(counts))
+    inliers = np.abs(pts @ n[best] + d[best]) < threshold_m
+    mean = pts[inliers].mean(axis=0)
+    centred = pts[inliers] - mean
+    # the 3x3 scatter matrix's eigenvectors = the SVD's right singular vectors, without an (N, 3) SVD
+    _, vecs = np.linalg.eigh(centred.T @ centred)
+    vt = vecs[:, ::-1].T
+    normal = vt[2] if vt[2] @ n[best] >= 0 else -vt[2]
+    return normal, float(-normal @ mean), inliers
 
 
 def pca_frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

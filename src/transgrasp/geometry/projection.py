@@ -72,16 +72,15 @@ def backproject(
             f"{intrinsics.width}x{intrinsics.height}; scale the intrinsics with .scaled()"
         )
     mask = check_mask(mask, depth.shape)
-    u, v = pixel_grid(*depth.shape)
-    z = depth.astype(np.float64)
-    x = (u - intrinsics.cx) * z / intrinsics.fx
-    y = (v - intrinsics.cy) * z / intrinsics.fy
-    pts = np.stack([x, y, z], axis=-1)
-    valid = z > 0
+    valid = depth > 0
     if mask is not None:
         valid &= mask
     if organized:
-        out = pts.astype(np.float32)
+        u, v = pixel_grid(*depth.shape)
+        z = depth.astype(np.float64)
+        out = np.stack(
+            [(u - intrinsics.cx) * z / intrinsics.fx, (v - intrinsics.cy) * z / intrinsics.fy, z], axis=-1
+        ).astype(np.float32)
         out[~valid] = np.nan
         return out
     if mask is not None and not valid.any():
@@ -89,7 +88,12 @@ def backproject(
             f"the mask selects {int(mask.sum())} pixels but none has valid depth; "
             "complete the depth first or check that mask and depth are registered"
         )
-    return pts[valid].astype(np.float32)
+    # only the selected pixels (row-major, as np.nonzero orders them): an object mask is a small part of the frame
+    vs, us = np.nonzero(valid)
+    z = depth[vs, us].astype(np.float64)
+    x = (us - intrinsics.cx) * z / intrinsics.fx
+    y = (vs - intrinsics.cy) * z / intrinsics.fy
+    return np.stack([x, y, z], axis=-1).astype(np.float32)
 
 
 def project(points_cam: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:

@@ -110,7 +110,11 @@ def voxel_downsample(
     if voxel_m <= 0 or len(points) == 0:
         return points, normals
     keys = np.floor(points / voxel_m).astype(np.int64)
-    _, first = np.unique(keys, axis=0, return_index=True)
+    keys -= keys.min(axis=0)
+    span = keys.max(axis=0) + 1
+    # one int64 per voxel: a 1-D unique is several times faster than np.unique(axis=0) on rows
+    flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+    _, first = np.unique(flat, return_index=True)
     first = np.sort(first)
     return points[first], (None if normals is None else normals[first])
 

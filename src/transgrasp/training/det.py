@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from transgrasp.core.config import apply_overrides, from_dict, read_yaml_mapping, to_dict
+from transgrasp.core.config import load_layered
 from transgrasp.core.errors import InputError
 from transgrasp.core.instances import Instances
 from transgrasp.perception.config import DetModelConfig, resolve_model_config
@@ -75,19 +75,9 @@ class DetRunConfig:
     """The shared loop's settings."""
 
 
-def _merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for k, v in update.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
-    return out
-
-
 def load_run_config(paths: Sequence[str | Path], overrides: Sequence[str] = ()) -> DetRunConfig:
     """Defaults, then each YAML file deep-merged in order (later files win), then ``a.b=value`` overrides."""
-    data: dict[str, Any] = to_dict(DetRunConfig())
-    for path in paths:
-        data = _merge(data, read_yaml_mapping(path))
-    return apply_overrides(from_dict(DetRunConfig, data), list(overrides))
+    return load_layered(DetRunConfig, paths, overrides)
 
 
 def gt_view(sample: Any, label_mode: str) -> Any:

@@ -17,7 +17,9 @@ def register(sub: Any) -> None:
             "RUN/model.safetensors; `transgrasp eval depth --weights RUN` evaluates it."
         ),
     )
-    p.add_argument("--config", type=Path, required=True, help="run YAML, e.g. configs/depth_lite.yaml")
+    p.add_argument("--config", type=Path, action="append", required=True,
+                   help="run YAML, e.g. configs/depth_lite.yaml (repeatable; later files override earlier ones, "
+                        "e.g. a fine-tuning recipe over a preset)")
     p.add_argument("--data", type=Path, required=True, help="dataset folder (layout auto-detected)")
     p.add_argument("--out", type=Path, required=True, help="run folder to write")
     p.add_argument(
@@ -33,15 +35,13 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from transgrasp.core.config import apply_overrides, load_yaml
+    from transgrasp.core.config import load_layered
     from transgrasp.datasets import open_dataset
     from transgrasp.datasets.split import split_dataset
     from transgrasp.depth.task import DepthRunConfig, DepthTask
     from transgrasp.training import fit
 
-    cfg = load_yaml(DepthRunConfig, args.config)
-    if args.overrides:
-        cfg = apply_overrides(cfg, args.overrides)
+    cfg = load_layered(DepthRunConfig, args.config, args.overrides or ())
     dataset = open_dataset(args.data, kind=args.kind)
     train, val = split_dataset(dataset, cfg.data.val_fraction, cfg.data.split_seed)
     task = DepthTask(cfg, train, val if len(val) else None)
