@@ -10,12 +10,16 @@ antipodal sampler. Figures (median of repeats, this machine, single process):
 * ``plain_loop_ms_per_1000``: a Python loop building one candidate's soft-finger wrenches and its
   ``scipy.spatial.ConvexHull`` at a time (contacts precomputed, i.e. the hull cost alone), scipy's
   default qhull options; ``plain_loop_q0_ms_per_1000`` the same with our ``Q0`` option;
-* ``top_k_identical``: the fast top-k (indices, order, scores) equals the exhaustive one.
+* ``top_k_identical``: the fast top-k (indices, order, scores) equals the exhaustive one;
+* ``sampler_ms`` / ``sampler_cpu_ms``: producing the 1,000 candidates (``sample_antipodal_grasps``: contact depths,
+  pad contacts and collisions of up to 6,000 swept poses), median wall and CPU (process) time.
 """
 
 from __future__ import annotations
 
 import contextlib
+import statistics
+import time
 from typing import Any
 
 import numpy as np
@@ -33,8 +37,17 @@ def run() -> dict[str, Any]:
     cloud = PointCloud(sc.cloud.points, knn_normals(sc.cloud.points).astype(np.float64))
     geo = fit_object_frame(cloud, up_hint=sc.table.normal)
     sampler = SamplerConfig(n_seeds=2048, n_approaches=16, max_candidates=1000, max_evaluated=6000)
-    cands = sample_antipodal_grasps(cloud, sampler,
-                                    scene_points=sc.scene_points, table=sc.table, geometry=geo)
+
+    def sample() -> Any:
+        return sample_antipodal_grasps(cloud, sampler, scene_points=sc.scene_points, table=sc.table, geometry=geo)
+
+    cands = sample()
+    cpu_s = []
+    for _ in range(3):
+        c0 = time.process_time()
+        sample()
+        cpu_s.append(time.process_time() - c0)
+    t_sample = time_it(sample, repeats=3, warmup=0)
     n = len(cands)
     k = 10
     fast_cfg, full_cfg = RefineConfig(top_k=k), RefineConfig(top_k=None)
@@ -79,6 +92,8 @@ def run() -> dict[str, Any]:
         "exact_hulls_fast": hulls_fast,
         "passing_candidates": len(b.order),
         "top_k_identical": same,
+        "sampler_ms": round(t_sample["median_s"] * 1e3, 2),
+        "sampler_cpu_ms": round(statistics.median(cpu_s) * 1e3, 2),
         "peak_rss_mb": round(peak_rss_mb(), 1),
     }
 

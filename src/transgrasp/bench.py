@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from transgrasp.core.frame import RGBDFrame
+from transgrasp.core.instances import Instances
 from transgrasp.core.transform import RigidTransform
 
 __all__ = ["BENCH_SEEDS", "bench_frames", "run_bench"]
@@ -26,9 +27,21 @@ __all__ = ["BENCH_SEEDS", "bench_frames", "run_bench"]
 BENCH_SEEDS = (7, 11, 23)
 
 
-def bench_frames(data: Path | None, n_frames: int, width: int, height: int) -> list[RGBDFrame]:
-    """The benchmark's frames: the first ``n_frames`` samples of ``data``, or generated scenes."""
-    frames: list[RGBDFrame] = []
+def _gt_instances(masks: np.ndarray) -> Instances:
+    from transgrasp.datasets import edge_map_from_masks
+
+    boxes = [[xs.min(), ys.min(), xs.max() + 1, ys.max() + 1] for ys, xs in (np.nonzero(m) for m in masks)]
+    n = len(masks)
+    return Instances(np.asarray(boxes, np.float32).reshape(-1, 4), np.ones(n), np.ones(n), masks,
+                     edge_map_from_masks(masks, masks.shape[1:]))
+
+
+def bench_frames(
+    data: Path | None, n_frames: int, width: int, height: int
+) -> list[tuple[RGBDFrame, Instances | None, np.ndarray | None]]:
+    """The benchmark's frames with their ground truth ``(frame, glass instances, GT depth)``: the first
+    ``n_frames`` samples of ``data``, or generated scenes (ground truth ``None`` where a dataset has none)."""
+    frames: list[tuple[RGBDFrame, Instances | None, np.ndarray | None]] = []
     if data is not None:
         from transgrasp.datasets import open_dataset
 
@@ -38,22 +51,30 @@ def bench_frames(data: Path | None, n_frames: int, width: int, height: int) -> l
             T = s.meta.get("T_world_cam")
             T_base_cam = None if T is None else RigidTransform.from_matrix(np.asarray(T), "cam", "base")
             f = s.to_frame("raw")
-            frames.append(RGBDFrame(f.rgb, f.depth_m, f.intrinsics, T_base_cam=T_base_cam))
+            glass = s.masks[s.transparent] if len(s.masks) else s.masks
+            inst = _gt_instances(glass) if len(glass) and s.depth_gt_m is not None else None
+            frames.append((RGBDFrame(f.rgb, f.depth_m, f.intrinsics, T_base_cam=T_base_cam), inst, s.depth_gt_m))
         return frames
     from transgrasp.sim.campaign import generate_scene
 
     for seed in BENCH_SEEDS[:n_frames]:
         sample, scene = generate_scene(seed, "clutter", width, height, render_rgb=True)
         T = scene.T_world_cam
-        frames.append(
-            RGBDFrame(
-                sample.rgb,
-                sample.depth_raw_m,
-                scene.intrinsics,
-                T_base_cam=RigidTransform(T.rotation, T.translation, "cam", "base"),
-            )
+        frame = RGBDFrame(
+            sample.rgb,
+            sample.depth_raw_m,
+            scene.intrinsics,
+            T_base_cam=RigidTransform(T.rotation, T.translation, "cam", "base"),
         )
+        glass = [o.object_id for o in scene.objects if o.transparent and np.any(sample.instance_ids == o.object_id)]
+        masks = np.stack([sample.instance_ids == i for i in glass]) if glass else np.zeros((0, height, width), bool)
+        frames.append((frame, _gt_instances(masks) if glass else None, sample.depth_gt_m))
     return frames
+
+
+def _median_stages(runs: list[dict[str, float]]) -> dict[str, float]:
+    keys = sorted({k for r in runs for k in r})
+    return {k: round(statistics.median(r.get(k, 0.0) for r in runs), 4) for k in keys}
 
 
 def _networks(det_weights: Path | None, depth_weights: Path | None) -> tuple[Any, Any, list[str]]:
@@ -102,10 +123,13 @@ def run_bench(
     frames = bench_frames(data, n_frames, width, height)
     seg, comp, notes = _networks(det_weights, depth_weights)
     pipe = Pipeline(PipelineConfig(), segmenter=seg, completer=comp)
-    pipe(frames[0])  # warm-up: allocators, lazy imports
+    pipe(frames[0][0])  # warm-up: allocators, lazy imports
     per_stage: dict[str, list[float]] = {}
     statuses = []
-    for frame in frames:
+    gt_runs: list[dict[str, float]] = []
+    gt_statuses = []
+    gt_pipe = Pipeline(PipelineConfig(segmentation="given", depth="given"))
+    for frame, gt_inst, gt_depth in frames:
         for _ in range(repeats):
             t0 = time.perf_counter()
             res = pipe(frame)
@@ -114,7 +138,14 @@ def run_bench(
                 per_stage.setdefault(k, []).append(v)
             per_stage.setdefault("wall", []).append(wall)
             statuses.append(res.status)
-    return {
+        if gt_inst is not None and gt_depth is not None:
+            # the grasp stages' worst case: every vessel found and its depth right, so each is grasp-checked
+            for _ in range(repeats):
+                gt = gt_pipe(frame, instances=gt_inst, depth_m=gt_depth)
+                gt_runs.append({**gt.timings_s, "objects": float(len(gt_inst))})
+                gt_statuses.append(gt.status)
+    net = {k: round(statistics.median(v), 4) for k, v in per_stage.items()}
+    out: dict[str, Any] = {
         "frames": len(frames),
         "repeats": repeats,
         "resolution": [width, height],
@@ -122,8 +153,20 @@ def run_bench(
         "cpus": os.cpu_count(),
         "device": "cpu",
         "python": platform.python_version(),
-        "median_s": {k: round(statistics.median(v), 4) for k, v in per_stage.items()},
+        "median_s": net,
         "max_s": {k: round(max(v), 4) for k, v in per_stage.items()},
         "statuses": statuses,
         "notes": notes,
     }
+    if gt_runs:
+        gt_med = _median_stages(gt_runs)
+        grasp_s = sum(gt_med.get(k, 0.0) for k in ("geometry", "candidates", "refine", "plan"))
+        out["ground_truth_perception"] = {
+            "what": "the same frames with ground-truth glass masks and depth: every vessel is grasp-checked",
+            "median_s": gt_med,
+            "statuses": gt_statuses,
+        }
+        out["median_networks_plus_full_grasp_stage_s"] = round(
+            net.get("segmentation", 0.0) + net.get("depth", 0.0) + grasp_s, 4
+        )
+    return out

@@ -48,6 +48,11 @@ def run(args: argparse.Namespace) -> int:
     for k, v in result["median_s"].items():
         t.add_row(k, f"{v:.3f}", f"{result['max_s'][k]:.3f}")
     console.print(t)
+    gt = result.get("ground_truth_perception")
+    if gt:
+        stages = ", ".join(f"{k} {v:.3f}" for k, v in gt["median_s"].items() if k not in ("segmentation", "depth"))
+        console.print(f"with ground-truth masks and depth (every vessel grasp-checked), median s: {stages}")
+        console.print(f"networks + full grasp stage: {result['median_networks_plus_full_grasp_stage_s']:.3f} s")
     for note in result["notes"]:
         console.print(f"[dim]note: {note}[/]")
     console.print(f"wrote {args.out}")

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import cKDTree
+from scipy.spatial.distance import cdist
 
 from transgrasp.core.errors import InputError
 from transgrasp.core.transform import RigidTransform
@@ -27,10 +28,15 @@ from transgrasp.core.transform import RigidTransform
 __all__ = [
     "GripperConfig",
     "TablePlane",
+    "chunked_crops",
     "count_points_between_fingers",
+    "f32_bound",
     "finger_boxes",
     "grasp_local_points",
+    "gripper_collides",
     "gripper_collisions",
+    "local_planes",
+    "spatial_order",
 ]
 
 
@@ -143,6 +149,72 @@ def grasp_local_points(
         yield sl, np.matmul(pts, R) - offset[:, None, :]
 
 
+def local_planes(points_T32: np.ndarray, rotations32: np.ndarray, translations32: np.ndarray) -> np.ndarray:
+    """(C, 3, M) float32 gripper-local coordinates, one contiguous (C, M) plane per axis.
+
+    ``points_T32`` is (3, M) float32, ``rotations32`` (C, 3, 3), ``translations32`` (C, 3). The values are those of
+    :func:`grasp_local_points` bit for bit (the same BLAS product per point, transposed, and the same offsets; each
+    point's and grasp's value independent of which others share the call — tested), so a caller may crop the points
+    or regroup the grasps freely. The plane layout makes every later mask a contiguous pass.
+    """
+    offset = np.einsum("ci,cij->cj", translations32, rotations32)
+    q: np.ndarray = np.matmul(rotations32.transpose(0, 2, 1), points_T32)
+    q -= offset[:, :, None]
+    return q
+
+
+def spatial_order(centres: np.ndarray, leaf: int) -> np.ndarray:
+    """A permutation of (N, 3) ``centres`` that keeps near ones together (the leaf order of a scipy cKDTree)."""
+    if len(centres) <= leaf:
+        return np.arange(len(centres))
+    return np.asarray(cKDTree(centres, leafsize=max(1, leaf // 2)).indices, dtype=np.int64)
+
+
+def chunked_crops(
+    centres: np.ndarray, radii: np.ndarray, points: np.ndarray, chunk: int
+) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Yield ``(grasps, near)`` index arrays: chunks of ``chunk`` grasps that lie close together (:func:`spatial_order`
+    of ``centres``) and, ascending, the ``points`` inside the chunk's sphere.
+
+    A chunk's sphere holds the sphere ``(centres[i], radii[i])`` of each of its grasps, so a caller whose grasp ``i``
+    only sees points in its own sphere may test the chunk's grasps against ``near`` alone; compact chunks keep that
+    crop close to each grasp's own neighbourhood.
+    """
+    n = len(centres)
+    if n == 0:
+        return
+    order = spatial_order(centres, chunk)
+    starts = np.arange(0, n, chunk)
+    sizes = np.diff(np.append(starts, n))
+    by_chunk = centres[order]
+    mean = np.add.reduceat(by_chunk, starts, axis=0) / sizes[:, None]
+    spread = np.linalg.norm(by_chunk - np.repeat(mean, sizes, axis=0), axis=1)
+    reach = np.maximum.reduceat(radii[order] + spread, starts)
+    for k, start in enumerate(starts):
+        # one sphere per chunk: a dense distance test is cheaper here than cKDTree's list of Python ints per query
+        near = cdist(mean[k: k + 1], points, "sqeuclidean")[0] <= reach[k] ** 2
+        yield order[start: start + chunk], np.flatnonzero(near)
+
+
+def f32_bound(threshold: float | np.ndarray, op: str) -> np.ndarray:
+    """A float32 threshold ``b`` with ``(v op threshold) == (v op b)`` for every float32 ``v``.
+
+    ``op`` is one of ``"<=", ">=", "<", ">"``, and ``v op threshold`` is meant as numpy evaluates it: a Python
+    float is cast to float32 first (NEP 50), a float64 array or numpy scalar compares in float64. The float64
+    case is exact too: ``v >= t`` holds exactly for ``v >=`` the smallest float32 not below ``t``. Comparing
+    float32 planes with float32 thresholds skips numpy's cast of every value to float64.
+    """
+    if np.result_type(np.float32, threshold) == np.float32:
+        return np.asarray(threshold, dtype=np.float32)
+    t = np.asarray(threshold, dtype=np.float64)
+    b = t.astype(np.float32)
+    if op in (">=", "<"):  # smallest float32 >= t
+        return np.where(b < t, np.nextafter(b, np.float32(np.inf)), b)
+    if op in ("<=", ">"):  # largest float32 <= t
+        return np.where(b > t, np.nextafter(b, np.float32(-np.inf)), b)
+    raise ValueError(f"op must be one of <=, >=, <, >; got {op!r}")
+
+
 def finger_boxes(widths_m: np.ndarray, depths_m: np.ndarray, gripper: GripperConfig) -> np.ndarray:
     """Local axis-aligned boxes ``(N, 3 boxes [left, right, palm], 2 [lo, hi], 3 xyz)``, metres."""
     w = np.asarray(widths_m, dtype=np.float64)
@@ -237,42 +309,133 @@ def gripper_collisions(
     if n == 0:
         return hits_table.copy(), counts, hits_table
     boxes = finger_boxes(widths_m, d, gripper)
-    pts = np.asarray(scene_points, dtype=np.float64).reshape(-1, 3)
+    pts = _points_above(scene_points, table, table_clearance_m)
     if table is not None:
-        pts = pts[table.height_of(pts) > table_clearance_m]
-        corners = _box_corners(boxes)  # (N, 3, 8, 3) local
-        world = np.einsum("nij,nbkj->nbki", rotations, corners) + translations[:, None, None, :]
-        hits_table = np.asarray((table.height_of(world) < table_clearance_m).any(axis=(1, 2)), dtype=bool)
+        hits_table = _table_hits(boxes, rotations, translations, table, table_clearance_m)
     if len(pts):
-        g = gripper
-        w = np.asarray(widths_m, dtype=np.float64)
-        # Only points inside the chunk's bounding sphere can be in its boxes: a KD-tree crops the
-        # scene per chunk of grasps, so a whole-frame cloud costs little more than the object's.
-        tree = cKDTree(pts)
-        chunk = 128
-        for start in range(0, n, chunk):
-            sl = slice(start, min(n, start + chunk))
-            lo, hi = boxes[sl, :, 0].min(axis=1), boxes[sl, :, 1].max(axis=1)  # (C, 3) local bounds of all boxes
-            mid_local = (lo + hi) / 2
-            radius = float(np.linalg.norm((hi - lo) / 2, axis=1).max())
-            mid = np.einsum("cij,cj->ci", rotations[sl], mid_local) + translations[sl]
-            centre = mid.mean(axis=0)
-            reach = radius + float(np.linalg.norm(mid - centre, axis=1).max())
-            sub_idx = np.asarray(tree.query_ball_point(centre, reach), dtype=np.int64)
-            if sub_idx.size == 0:
-                continue
-            _, q = next(grasp_local_points(pts[sub_idx], rotations[sl], translations[sl], chunk=chunk))
-            x, ay, az = q[..., 0], np.abs(q[..., 1]), np.abs(q[..., 2])
-            root = (d[sl] - g.finger_length_m)[:, None]
-            half_w = (w[sl] / 2)[:, None]
-            m = margin_m
-            fingers = (x >= root - m) & (x <= d[sl, None] + m) & (az <= g.finger_width_m / 2 + m)
-            fingers &= (ay >= half_w - m) & (ay <= half_w + g.finger_thickness_m + m)
-            palm = (x < root) & (x >= root - g.palm_depth_m - m) & (ay <= g.palm_width_m / 2 + m)
-            palm &= az <= g.palm_height_m / 2 + m
-            counts[sl] = (fingers | palm).sum(axis=1)
+        counts[:] = _box_point_counts(pts, rotations, translations, np.asarray(widths_m, dtype=np.float64), d,
+                                      boxes, gripper, margin_m)
     collides = (counts >= min_collision_points) | hits_table
     return collides, counts, hits_table
+
+
+def gripper_collides(
+    scene_points: np.ndarray,
+    rotations: np.ndarray,
+    translations: np.ndarray,
+    widths_m: np.ndarray,
+    depths_m: np.ndarray,
+    gripper: GripperConfig,
+    table: TablePlane | None = None,
+    *,
+    table_clearance_m: float = 0.002,
+    min_collision_points: int = 2,
+    margin_m: float = 0.0,
+) -> np.ndarray:
+    """(N,) bool: the ``collides`` of :func:`gripper_collisions` (same arguments), without the exact point counts.
+
+    Identical to it, at a fraction of the cost when many grasps collide: every grasp is first tested against every
+    ``_COARSE_STRIDE``-th scene point; only those with fewer than ``min_collision_points`` there get the table test,
+    and only those still free are tested against the remaining points (counts only ever add up, so a grasp that
+    reached the threshold on part of the cloud collides on all of it).
+    """
+    n = _check_grasp_arrays(rotations, translations, widths_m)
+    if n == 0:
+        return np.zeros(0, dtype=bool)
+    d = np.asarray(depths_m, dtype=np.float64)
+    w = np.asarray(widths_m, dtype=np.float64)
+    boxes = finger_boxes(widths_m, d, gripper)
+    pts = _points_above(scene_points, table, table_clearance_m)
+    coarse = np.zeros(len(pts), dtype=bool)
+    coarse[::_COARSE_STRIDE] = True
+    collides = np.full(n, min_collision_points <= 0)
+    counts = np.zeros(n, dtype=np.int64)
+    for part in (pts[coarse], None, pts[~coarse]):
+        todo = np.flatnonzero(~collides)
+        if todo.size == 0:
+            break
+        if part is None:
+            if table is not None:
+                collides[todo] = _table_hits(boxes[todo], rotations[todo], translations[todo], table, table_clearance_m)
+        elif len(part):
+            counts[todo] += _box_point_counts(part, rotations[todo], translations[todo], w[todo], d[todo],
+                                              boxes[todo], gripper, margin_m)
+            collides[todo] = counts[todo] >= min_collision_points
+    return collides
+
+
+_COARSE_STRIDE = 8
+""":func:`gripper_collides` tests every this-many-th scene point first."""
+
+
+def _points_above(scene_points: np.ndarray, table: TablePlane | None, table_clearance_m: float) -> np.ndarray:
+    """(P, 3) float64 scene points less those within ``table_clearance_m`` of the table (the plane test covers them)."""
+    pts = np.asarray(scene_points, dtype=np.float64).reshape(-1, 3)
+    return pts if table is None else pts[table.height_of(pts) > table_clearance_m]
+
+
+def _table_hits(
+    boxes: np.ndarray, rotations: np.ndarray, translations: np.ndarray, table: TablePlane, table_clearance_m: float
+) -> np.ndarray:
+    """(N,) bool: a corner of a finger or palm box lies lower than ``table_clearance_m`` above the table."""
+    corners = _box_corners(boxes)  # (N, 3, 8, 3) local
+    world = np.einsum("nij,nbkj->nbki", rotations, corners) + translations[:, None, None, :]
+    return np.asarray((table.height_of(world) < table_clearance_m).any(axis=(1, 2)), dtype=bool)
+
+
+_COLLISION_BLOCK = 2**17
+"""About this many (grasp, scene point) pairs per dense block of the collision test (grasps per block: this / points,
+at least 16), the grasps taken in :func:`spatial_order` so each block's sphere is tight."""
+
+
+def _box_point_counts(
+    pts: np.ndarray,
+    rotations: np.ndarray,
+    translations: np.ndarray,
+    w: np.ndarray,
+    d: np.ndarray,
+    boxes: np.ndarray,
+    g: GripperConfig,
+    m: float,
+) -> np.ndarray:
+    """(N,) scene points inside the (``m``-inflated) finger or palm boxes of each grasp, exactly.
+
+    Only points inside a chunk's bounding sphere can be in its boxes: the grasps go in :func:`spatial_order` of their
+    box centres, in chunks (``_COLLISION_BLOCK``), cropped to each chunk's sphere (:func:`chunked_crops`: the union of
+    the grasps' spheres around their inflated boxes, plus 10 µm for float32 rounding), so each grasp is tested against
+    little more than its own neighbourhood. The box test itself is the float32 one of :func:`grasp_local_points`,
+    unchanged: a point counts the same whichever grasps share its chunk.
+    """
+    n = len(rotations)
+    lo, hi = boxes[:, :, 0].min(axis=1) - m, boxes[:, :, 1].max(axis=1) + m  # (N, 3) local bounds of all boxes
+    mid = np.einsum("cij,cj->ci", rotations, (lo + hi) / 2) + translations
+    radius = np.linalg.norm((hi - lo) / 2, axis=1) + 1e-5
+    root = d - g.finger_length_m
+    half_w = w / 2
+    # the thresholds of the box test as written (float64 per grasp, scalars as numpy promotes them), as exact
+    # float32 bounds: x >= t  <=>  x >= b for float32 x (see f32_bound)
+    f_x_lo, f_x_hi = f32_bound(root - m, ">="), f32_bound(d + m, "<=")
+    f_y_lo, f_y_hi = f32_bound(half_w - m, ">="), f32_bound(half_w + g.finger_thickness_m + m, "<=")
+    f_z = f32_bound(g.finger_width_m / 2 + m, "<=")
+    p_x_hi, p_x_lo = f32_bound(root, "<"), f32_bound(root - g.palm_depth_m - m, ">=")
+    p_y, p_z = f32_bound(g.palm_width_m / 2 + m, "<="), f32_bound(g.palm_height_m / 2 + m, "<=")
+    pts_T = np.ascontiguousarray(pts.T, dtype=np.float32)
+    R32, t32 = rotations.astype(np.float32), translations.astype(np.float32)
+    counts = np.zeros(n, dtype=np.int64)
+    chunk = int(np.clip(_COLLISION_BLOCK // max(len(pts), 1), 16, 256))
+    for c, sub in chunked_crops(mid, radius, pts, chunk):
+        if sub.size == 0:
+            continue
+        q = local_planes(pts_T[:, sub], R32[c], t32[c])
+        x = q[:, 0]
+        ay, az = np.abs(q[:, 1], out=q[:, 1]), np.abs(q[:, 2], out=q[:, 2])
+        inside = (x >= f_x_lo[c, None]) & (x <= f_x_hi[c, None]) & (az <= f_z)
+        inside &= (ay >= f_y_lo[c, None]) & (ay <= f_y_hi[c, None])  # fingers
+        palm = (x < p_x_hi[c, None]) & (x >= p_x_lo[c, None]) & (ay <= p_y)
+        palm &= az <= p_z
+        inside |= palm
+        counts[c] = np.add.reduce(inside.view(np.uint8), axis=1, dtype=np.int64)  # faster than count_nonzero
+    return counts
 
 
 def _box_corners(boxes: np.ndarray) -> np.ndarray:

@@ -34,7 +34,7 @@ from transgrasp.core.errors import FrameMismatchError, InputError
 from transgrasp.core.grasp import Grasp, GraspGroup
 from transgrasp.geometry import ObjectGeometry, PointCloud
 from transgrasp.grasp.contacts import jaw_contacts, revolution_contact_cloud
-from transgrasp.grasp.gripper import GripperConfig, TablePlane, gripper_collisions
+from transgrasp.grasp.gripper import GripperConfig, TablePlane, gripper_collides
 from transgrasp.grasp.quality import (
     angle_score,
     antipodal_score,
@@ -417,10 +417,14 @@ def score_grasps(
         if cfg.gates.reject_collisions:
             hit = np.zeros(idx.size, dtype=bool)
             for back_m in (0.0, *cfg.gates.approach_path_m):
-                hit |= gripper_collisions(
-                    scene, Ri, ti - back_m * Ri[:, :, 0], wi, di, g, table, table_clearance_m=cfg.table_clearance_m,
-                    min_collision_points=cfg.min_collision_points, margin_m=0.5 * np.sqrt(3) * cfg.collision_voxel_m,
-                )[0]
+                todo = np.flatnonzero(~hit)  # a grasp that already hit stays hit: test the others only
+                if todo.size == 0:
+                    break
+                hit[todo] = gripper_collides(
+                    scene, Ri[todo], (ti - back_m * Ri[:, :, 0])[todo], wi[todo], di[todo], g, table,
+                    table_clearance_m=cfg.table_clearance_m, min_collision_points=cfg.min_collision_points,
+                    margin_m=0.5 * np.sqrt(3) * cfg.collision_voxel_m,
+                )
             fail["collision"][idx] = hit
         q = comp["q1"]
         q[idx[~con.valid]] = 0.0

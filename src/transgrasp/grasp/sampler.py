@@ -32,7 +32,7 @@ from transgrasp.core.errors import FrameMismatchError, InputError
 from transgrasp.core.grasp import GraspGroup
 from transgrasp.geometry import ObjectGeometry, PointCloud, fit_object_frame
 from transgrasp.grasp.contacts import jaw_contacts, revolution_contact_cloud
-from transgrasp.grasp.gripper import GripperConfig, TablePlane, grasp_local_points, gripper_collisions
+from transgrasp.grasp.gripper import GripperConfig, TablePlane, gripper_collides, local_planes
 
 __all__ = [
     "AntipodalSampler",
@@ -259,9 +259,9 @@ def sample_antipodal_grasps(
     n_free = 0
     for start in range(0, len(order), 256):
         batch = order[start: start + 256]
-        coll, _, _ = gripper_collisions(scene, R[batch], c[batch], w[batch], depths[batch], g, table,
-                                        table_clearance_m=cfg.table_clearance_m,
-                                        margin_m=0.5 * np.sqrt(3) * cfg.collision_voxel_m)
+        coll = gripper_collides(scene, R[batch], c[batch], w[batch], depths[batch], g, table,
+                                table_clearance_m=cfg.table_clearance_m,
+                                margin_m=0.5 * np.sqrt(3) * cfg.collision_voxel_m)
         free_parts.append(batch[~coll])
         n_free += int((~coll).sum())
         if n_free >= cfg.max_candidates:
@@ -294,9 +294,14 @@ def contact_depths(
     """
     n = rotations.shape[0]
     extent = np.zeros(n)
-    for sl, q in grasp_local_points(points, rotations, translations):
-        foot = (np.abs(q[..., 1]) <= gripper.palm_width_m / 2) & (np.abs(q[..., 2]) <= gripper.palm_height_m / 2)
-        extent[sl] = np.maximum(np.where(foot, -q[..., 0], 0.0).max(axis=1), 0.0)
+    pts_T = np.ascontiguousarray(np.asarray(points, dtype=np.float32).T)
+    R32, t32 = rotations.astype(np.float32), translations.astype(np.float32)
+    chunk = int(np.clip(2**17 // max(pts_T.shape[1], 1), 8, 256))
+    for start in range(0, n if pts_T.shape[1] else 0, chunk):
+        sl = slice(start, min(n, start + chunk))
+        q = local_planes(pts_T, R32[sl], t32[sl])  # the float32 values of grasp_local_points, as planes
+        foot = (np.abs(q[:, 1]) <= gripper.palm_width_m / 2) & (np.abs(q[:, 2]) <= gripper.palm_height_m / 2)
+        extent[sl] = np.maximum(np.where(foot, -q[:, 0], 0.0).max(axis=1), 0.0)
     depth = gripper.finger_length_m - extent - palm_margin_m
     if table is not None and n:
         up = table.normal
