@@ -53,7 +53,9 @@ render:
   fallback_variant: scalar_rgb
   spp: 16
   max_depth: 10
-  rr_depth: 5
+  rr_depth: 3
+  firefly_filter: true
+  firefly_ratio: 4.0
 camera:
   exposure_ev_range:
   - -0.7

@@ -20,7 +20,7 @@ class SceneConfig:
     glass_ior_range: tuple[float, float] = (1.47, 1.52)
     """Glass refractive index (borosilicate 1.47, soda-lime 1.52)."""
     lying_probability: float = 0.15
-    """Chance that a clutter vessel lies on its side (then it is empty)."""
+    """Chance that a clutter vessel lies on its side (then only narrow-necked kinds hold liquid, below their mouth)."""
     clutter_vessels: tuple[int, int] = (3, 8)
     """Number of vessels in a clutter scene, inclusive range."""
     clutter_distractors: tuple[int, int] = (1, 4)
@@ -63,8 +63,12 @@ class RenderConfig:
     """Samples per pixel of the RGB pass."""
     max_depth: int = 12
     """Longest light path; glass needs many interfaces (through a filled beaker: 6 in a row)."""
-    rr_depth: int = 5
+    rr_depth: int = 3
     """Path length after which Russian roulette may end paths (glass keeps throughput, so it rarely does)."""
+    firefly_filter: bool = True
+    """Replace isolated outlier pixels by their neighbours' median (``imaging.remove_fireflies``)."""
+    firefly_ratio: float = 4.0
+    """How many times brighter than its neighbourhood's median a pixel must be to count as a firefly."""
 
 
 @dataclass

@@ -19,9 +19,9 @@ from transgrasp.core.config import to_dict
 from transgrasp.core.errors import InputError
 from transgrasp.synth.camera import d435_intrinsics
 from transgrasp.synth.config import SynthConfig
-from transgrasp.synth.imaging import form_image, luminance
-from transgrasp.synth.render import render_ground_truth, render_rgb_linear, select_variant
-from transgrasp.synth.scene import BenchScene, sample_scene, scene_pieces
+from transgrasp.synth.imaging import form_image, luminance, remove_fireflies
+from transgrasp.synth.render import render_ground_truth, render_views, reserve_bsdfs, select_variant
+from transgrasp.synth.scene import BenchScene, bsdf_capacity, piece_capacity, sample_scene, scene_pieces
 from transgrasp.synth.sensor import simulate_d435_depth
 
 __all__ = ["SCENARIOS", "GeneratedSample", "config_digest", "generate_sample", "sample_id", "sample_rng"]
@@ -89,23 +89,30 @@ def generate_sample(
         raise InputError(f"unknown scenario {scenario!r}; use one of {SCENARIOS}")
     variant = select_variant(cfg.render.variant, cfg.render.fallback_variant)
     timings: dict[str, float] = {}
+    cpu0 = time.process_time()
     rng = sample_rng(seed, index)
     intr = d435_intrinsics(width, height)
     t0 = time.perf_counter()
     scene = sample_scene(rng, cfg.scene, scenario, intr, timings=timings)
     timings["compose_s"] = time.perf_counter() - t0 - timings.get("settle_s", 0.0)
+    cpu1 = time.process_time()
     render_seed = int(rng.integers(2**31 - 1))
     pieces = scene_pieces(scene)
     t0 = time.perf_counter()
     if render_rgb:
-        rgb_lin = render_rgb_linear(pieces, scene.lighting, intr, scene.T_world_cam, spp=cfg.render.spp,
-                                    seed=render_seed, max_depth=cfg.render.max_depth,
-                                    rr_depth=cfg.render.rr_depth)
+        reserve_bsdfs(bsdf_capacity(cfg.scene))  # same BSDF instances in every scene: one kernel for all
+        rgb_lin, gt = render_views(pieces, scene.lighting, intr, scene.T_world_cam, spp=cfg.render.spp,
+                                   seed=render_seed, max_depth=cfg.render.max_depth, rr_depth=cfg.render.rr_depth,
+                                   shape_slots=piece_capacity(cfg.scene))
     else:
         rgb_lin = np.full((height, width, 3), 0.18, dtype=np.float32)
+        gt = render_ground_truth(pieces, intr, scene.T_world_cam)
+    fireflies = 0
+    if render_rgb and cfg.render.firefly_filter:
+        rgb_lin, fireflies = remove_fireflies(rgb_lin, ratio=cfg.render.firefly_ratio)
     timings["render_s"] = time.perf_counter() - t0
+    cpu2 = time.process_time()
     t0 = time.perf_counter()
-    gt = render_ground_truth(pieces, intr, scene.T_world_cam)
     see = render_ground_truth(scene_pieces(scene, see_through=True), intr, scene.T_world_cam)
     timings["aov_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -115,6 +122,9 @@ def generate_sample(
     raw, draws = simulate_d435_depth(rng, gt.depth_m, see.depth_m, gt.normals_cam, glass,
                                      luminance(rgb_lin) * gain, intr, cfg.sensor)
     timings["sensor_s"] = time.perf_counter() - t0
+    cpu3 = time.process_time()
+    # process CPU seconds (all threads) of the scene (settle + compose), render (RGB + its AOV) and the rest
+    timings.update(scene_cpu_s=cpu1 - cpu0, render_cpu_s=cpu2 - cpu1, rest_cpu_s=cpu3 - cpu2)
     meta: dict[str, Any] = {
         "intrinsics": intr.to_dict(),
         "T_world_cam": scene.T_world_cam.matrix.tolist(),
@@ -124,7 +134,9 @@ def generate_sample(
         "objects": _scene_meta(scene),
         "randomisation": {"scene": scene.record, "camera": cam_record, "sensor": draws, "render_seed": render_seed},
         "render": {"variant": variant, "spp": int(cfg.render.spp) if render_rgb else 0,
-                   "max_depth": int(cfg.render.max_depth)},
+                   "max_depth": int(cfg.render.max_depth), "rr_depth": int(cfg.render.rr_depth),
+                   "firefly_filter": {"enabled": bool(cfg.render.firefly_filter and render_rgb),
+                                      "ratio": float(cfg.render.firefly_ratio), "pixels_replaced": fireflies}},
         "generator": {"config_digest": config_digest(cfg), "config": to_dict(cfg)},
     }
     return GeneratedSample(sample_id(seed, index), rgb8, raw, gt.depth_m, gt.normals_cam, gt.instance_ids,

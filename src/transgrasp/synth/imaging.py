@@ -9,16 +9,73 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 
+from transgrasp.core.errors import InputError
 from transgrasp.core.io import cv2
 from transgrasp.synth.config import CameraEffectsConfig
 
-__all__ = ["form_image", "linear_to_srgb", "luminance"]
+__all__ = ["form_image", "linear_to_srgb", "luminance", "remove_fireflies"]
 
 
 def luminance(rgb_linear: np.ndarray) -> np.ndarray:
     """Rec. 709 luminance of a linear RGB image, (H, W) float."""
     return rgb_linear @ np.array([0.2126, 0.7152, 0.0722], dtype=rgb_linear.dtype)
+
+
+#: The 8-neighbourhood of a pixel (3x3 without its centre).
+_RING = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], dtype=bool)
+
+
+def remove_fireflies(rgb_linear: np.ndarray, ratio: float = 4.0, floor: float = 0.05) -> tuple[np.ndarray, int]:
+    """Replace isolated outlier pixels of a path-traced image by the median of their 8 neighbours.
+
+    A firefly is one rare path of huge weight (typically diffuse → glass → light panel, which
+    emitter sampling cannot find through the glass) landing in one pixel. A pixel is replaced
+    when its luminance exceeds ``ratio`` times its neighbours' median luminance (plus ``floor``
+    times the image's mean luminance, so dark noise is left alone) *and* none of its neighbours
+    exceeds half that threshold: the end of a thin highlight line or a bright patch has bright
+    neighbours and is kept (two fireflies side by side, rare as a square, are kept too). Only
+    those pixels change, so a smooth image is returned unchanged.
+
+    Args:
+        rgb_linear: (H, W, 3) float linear radiance.
+        ratio: how many times brighter than its neighbourhood a pixel must be (> 1).
+        floor: absolute margin as a fraction of the mean luminance (>= 0).
+
+    Returns:
+        The filtered image (float32) and the number of pixels replaced.
+    """
+    img = np.asarray(rgb_linear, dtype=np.float32)
+    if img.ndim != 3 or img.shape[2] != 3:
+        raise InputError(f"remove_fireflies needs an (H, W, 3) image, got shape {img.shape}")
+    if not ratio > 1.0 or not floor >= 0.0:
+        raise InputError(f"remove_fireflies: need ratio > 1 and floor >= 0, got ratio={ratio}, floor={floor}")
+    lum = luminance(img).astype(np.float64)
+    around = ndimage.median_filter(lum, footprint=_RING, mode="reflect")
+    threshold = ratio * (around + floor * max(float(lum.mean()), 1e-12))
+    bright_neighbours = _count_neighbours_above(lum, 0.5 * threshold)
+    fire = (lum > threshold) & (bright_neighbours == 0)
+    n = int(fire.sum())
+    if n == 0:
+        return img, 0
+    out = img.copy()
+    for c in range(3):
+        med = ndimage.median_filter(img[..., c], footprint=_RING, mode="reflect")
+        out[..., c][fire] = med[fire]
+    return out, n
+
+
+def _count_neighbours_above(lum: np.ndarray, level: np.ndarray) -> np.ndarray:
+    """For each pixel, how many of its 8 neighbours exceed that pixel's ``level``."""
+    H, W = lum.shape
+    padded = np.pad(lum, 1, mode="edge")
+    count = np.zeros((H, W), dtype=np.int32)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dy or dx:
+                count += padded[1 + dy : 1 + dy + H, 1 + dx : 1 + dx + W] > level
+    return count
 
 
 def linear_to_srgb(x: np.ndarray) -> np.ndarray:

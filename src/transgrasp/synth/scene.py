@@ -32,6 +32,10 @@ __all__ = [
     "LIQUID_KINDS",
     "BenchScene",
     "SceneObject",
+    "bsdf_capacity",
+    "holds_liquid_lying",
+    "level_liquids",
+    "piece_capacity",
     "place_objects",
     "sample_lighting",
     "sample_scene",
@@ -44,6 +48,9 @@ LIQUID_KINDS = ("none", "clear", "tinted", "opaque")
 
 AIR_IOR = 1.000277
 WATER_IOR = 1.33
+#: Glass IOR on the far side of an opaque liquid's coating. Mitsuba's ``plastic`` compiles its IOR
+#: into the kernel, so a per-vessel value would cost a kernel per scene; the highlight barely changes.
+NOMINAL_GLASS_IOR = 1.5
 #: Distance (m) a face centroid is pushed along its normal to ask which side it faces.
 _PROBE_M = 2e-4
 
@@ -67,6 +74,7 @@ class SceneObject:
         sim_body: MuJoCo body for settling (``transgrasp.sim.SimBody``).
         upright: stands on its base (False: lying on its side).
         extra: JSON-safe additions for ``meta.json`` (e.g. the vessel's ``to_dict``).
+        vessel: the :class:`transgrasp.labware.Vessel` (None for distractors); not recorded.
     """
 
     object_id: int
@@ -83,6 +91,7 @@ class SceneObject:
     sim_body: Any
     upright: bool = True
     extra: dict[str, Any] = field(default_factory=dict)
+    vessel: Any = None
 
     def to_meta(self) -> dict[str, Any]:
         return {
@@ -147,13 +156,13 @@ def _piece(name: str, object_id: int, mesh: trimesh.Trimesh, bsdf: dict[str, Any
                        faces=np.asarray(m.faces, dtype=np.int64), bsdf=bsdf, vertex_normals=normals, **kwargs)
 
 
-def _slice(mesh: trimesh.Trimesh, z: float, keep_below: bool) -> trimesh.Trimesh:
-    """The part of ``mesh`` below (or above) the plane at height ``z``, triangles split at the plane, no cap."""
+def _slice(mesh: trimesh.Trimesh, up: np.ndarray, s: float, keep_below: bool) -> trimesh.Trimesh:
+    """The part of ``mesh`` below (or above) the plane ``x · up = s``, triangles split at the plane, no cap."""
     from trimesh.intersections import slice_faces_plane
 
-    normal = np.array([0.0, 0.0, -1.0 if keep_below else 1.0])
-    v, f = slice_faces_plane(np.asarray(mesh.vertices), np.asarray(mesh.faces), plane_normal=normal,
-                             plane_origin=np.array([0.0, 0.0, z]))[:2]
+    up = np.asarray(up, dtype=np.float64)
+    v, f = slice_faces_plane(np.asarray(mesh.vertices), np.asarray(mesh.faces),
+                             plane_normal=-up if keep_below else up, plane_origin=up * s)[:2]
     return trimesh.Trimesh(v, f, process=True)
 
 
@@ -179,36 +188,42 @@ def _in_cavity(vessel: Any, points_obj: np.ndarray) -> np.ndarray:
     return inside_z & (r < np.asarray(vessel.inner_radius_at(z), dtype=np.float64))
 
 
-def vessel_pieces(vessel: Any, object_id: int, fill: float, glass_ior: float, liquid: dict[str, Any] | None
-                  ) -> list[RenderPiece]:
+def vessel_pieces(vessel: Any, object_id: int, fill: float, glass_ior: float, liquid: dict[str, Any] | None,
+                  level: tuple[trimesh.Trimesh, np.ndarray, float] | None = None) -> list[RenderPiece]:
     """Render pieces of a vessel (object frame): glass/air, liquid/glass and liquid/air interfaces.
 
-    The glass mesh is cut at the liquid surface height; glass faces below it that face
+    The glass mesh is cut at the liquid's free-surface plane; glass faces below it that face
     the cavity (a probe point just off the face along its normal lies in the cavity) are
     the wetted wall and are replaced by the liquid mesh's own side and bottom, whose
     normals point out of the liquid into the glass (``int_ior`` 1.33, ``ext_ior`` glass).
-    The liquid's upward-facing top faces are the free surface (liquid/air).
+    The liquid's faces in the plane, facing up, are the free surface (liquid/air).
+
+    ``level``: ``(liquid mesh, up_obj, s)`` for a vessel that is not upright (see
+    :mod:`transgrasp.synth.liquid`); None: upright, ``vessel.liquid_mesh(fill)``.
     """
     glass = vessel.glass_mesh().copy()
     air_glass = {"type": "dielectric", "int_ior": float(glass_ior), "ext_ior": AIR_IOR}
     name = f"obj{object_id}"
     if liquid is None or fill <= 0:
         return [_piece(f"{name}_glass", object_id, glass, air_glass, see_through=True)]
-    liquid_mesh = vessel.liquid_mesh(fill)
-    h = float(liquid_mesh.vertices[:, 2].max())
-    below = _slice(glass, h, keep_below=True)
-    above = _slice(glass, h, keep_below=False)
+    if level is None:
+        liquid_mesh = vessel.liquid_mesh(fill)
+        up, h = np.array([0.0, 0.0, 1.0]), float(liquid_mesh.vertices[:, 2].max())
+    else:
+        liquid_mesh, up, h = level[0], np.asarray(level[1], dtype=np.float64), float(level[2])
+    below = _slice(glass, up, h, keep_below=True)
+    above = _slice(glass, up, h, keep_below=False)
     probe = below.triangles_center + _PROBE_M * below.face_normals
     wet = _in_cavity(vessel, probe)
     dry_below = _submesh(below, ~wet) if (~wet).any() else None
     dry = _concat([m for m in (above, dry_below) if m is not None and len(m.faces)])
-    lfaces_up = (liquid_mesh.face_normals[:, 2] > 0.99) & (liquid_mesh.triangles_center[:, 2] > h - 1e-5)
+    lfaces_up = (liquid_mesh.face_normals @ up > 0.99) & (liquid_mesh.triangles_center @ up > h - 1e-5)
     free = _submesh(liquid_mesh, lfaces_up)
     wall = _submesh(liquid_mesh, ~lfaces_up)
     opaque = liquid["kind"] == "opaque"
     rgb = np.asarray(liquid["rgb"], dtype=np.float64)
     if opaque:
-        wet_bsdf = {"type": "plastic", "int_ior": WATER_IOR, "ext_ior": float(glass_ior), "diffuse_reflectance": rgb}
+        wet_bsdf = {"type": "plastic", "int_ior": WATER_IOR, "ext_ior": NOMINAL_GLASS_IOR, "diffuse_reflectance": rgb}
         free_bsdf = {"type": "plastic", "int_ior": WATER_IOR, "ext_ior": AIR_IOR, "diffuse_reflectance": rgb}
         medium = None
     else:
@@ -250,19 +265,79 @@ def _vessel_body(vessel: Any, object_id: int, fill: float, mp: Any, name: str) -
                    T_world_obj=T0, fill_fraction=float(fill), rim_height_m=float(vessel.rim_height_m))
 
 
+#: Margin (m) between a lying vessel's free surface and the lowest point of its mouth.
+_SPILL_MARGIN_M = 1e-3
+
+
+def holds_liquid_lying(vessel: Any) -> bool:
+    """Whether a vessel may hold liquid lying on its side: the narrow-necked kinds.
+
+    The catalogue models no closures (caps, stoppers), so a lying vessel is open and holds
+    liquid only below the lowest point of its mouth. For a neck much narrower than the body
+    (Erlenmeyer, reagent bottle, volumetric flask) that is a real volume; for a beaker,
+    cylinder or test tube, whose mouth is as wide as the body, it is none.
+    """
+    return "neck_outer_diameter_m" in vessel.dims
+
+
+def _mouth_spill_level(vessel: Any, up_obj: np.ndarray) -> float:
+    """Plane offset (along ``up_obj``) of the lowest point of the vessel's mouth, less the margin."""
+    from transgrasp.synth.liquid import spill_level
+
+    r_mouth, z_rim = (float(x) for x in vessel.inner_profile[-1])
+    return spill_level(np.array([0.0, 0.0, z_rim]), np.array([0.0, 0.0, 1.0]), r_mouth, up_obj) - _SPILL_MARGIN_M
+
+
+def _spill_free_fill(vessel: Any, up_obj: np.ndarray) -> float:
+    """Largest fill (fraction of capacity) an open vessel holds with the world's up ``up_obj`` in its frame."""
+    from transgrasp.synth.liquid import volume_below
+
+    volume = volume_below(vessel.cavity_mesh(), up_obj, _mouth_spill_level(vessel, up_obj))
+    return float(np.clip(volume / vessel.capacity_m3, 0.0, 1.0))
+
+
+def _level_liquid(vessel: Any, fill: float, up_obj: np.ndarray) -> tuple[float, tuple[Any, np.ndarray, float] | None]:
+    """Liquid of a non-upright vessel: the fill it keeps (spilling what is above its mouth) and the level."""
+    from transgrasp.synth.liquid import tilted_liquid_mesh
+
+    fill = min(float(fill), _spill_free_fill(vessel, up_obj))
+    if fill <= 0.01:
+        return 0.0, None
+    mesh, s = tilted_liquid_mesh(vessel.cavity_mesh(), up_obj, fill * vessel.capacity_m3)
+    return fill, (mesh, np.asarray(up_obj, dtype=np.float64) / np.linalg.norm(up_obj), s)
+
+
+def _mass_with(vessel: Any, fill: float, liquid_mesh: trimesh.Trimesh | None) -> Any:
+    """Glass plus a rigid liquid of the given shape (upright: ``vessel.mass_properties(fill)``)."""
+    from transgrasp.labware.vessel import MassProperties, combine_mass_properties
+
+    if liquid_mesh is None:
+        return vessel.mass_properties(fill)
+    glass = vessel.mass_properties(0.0)
+    rho = 1000.0  # water, as Vessel.mass_properties
+    liquid = (float(liquid_mesh.volume) * rho, np.asarray(liquid_mesh.center_mass, dtype=np.float64),
+              np.asarray(liquid_mesh.moment_inertia, dtype=np.float64) * rho)
+    mass, com, inertia = combine_mass_properties([(glass.mass_kg, glass.com_m, glass.inertia_kg_m2), liquid])
+    return MassProperties(mass, com, inertia, glass.mass_kg, liquid[0])
+
+
 def _vessel_object(rng: np.random.Generator, cfg: SceneConfig, object_id: int, upright: bool) -> SceneObject:
     from transgrasp.labware import catalogue, make_vessel
 
     names = list(cfg.vessel_names) if cfg.vessel_names else sorted(catalogue())
     name = names[int(rng.integers(len(names)))]
     vessel = make_vessel(name, rng=int(rng.integers(2**31)))
-    liquid = _sample_liquid(rng, cfg) if upright else None  # a lying vessel is empty (no tilted free surface)
+    liquid = _sample_liquid(rng, cfg) if upright or holds_liquid_lying(vessel) else None
     fill = float(rng.uniform(*cfg.fill_range)) if liquid is not None else 0.0
+    level = None
+    if liquid is not None and not upright:
+        # laid down by place_objects with its axis along world x: the world's up is -x in the object frame
+        fill, level = _level_liquid(vessel, fill, _LYING_UP_OBJ)
     if fill <= 0.01:
-        liquid, fill = None, 0.0
+        liquid, fill, level = None, 0.0, None
     glass_ior = float(rng.uniform(*cfg.glass_ior_range))
-    mp = vessel.mass_properties(fill)
-    pieces = vessel_pieces(vessel, object_id, fill, glass_ior, liquid)
+    mp = _mass_with(vessel, fill, None if level is None else level[0])
+    pieces = vessel_pieces(vessel, object_id, fill, glass_ior, liquid, level)
     T0 = RigidTransform(np.eye(3), np.zeros(3), from_frame="obj", to_frame="world")
     body = _vessel_body(vessel, object_id, fill, mp, name)
     if liquid is not None:
@@ -273,11 +348,47 @@ def _vessel_object(rng: np.random.Generator, cfg: SceneConfig, object_id: int, u
         transparent=True, pieces_obj=pieces, sim_body=body, upright=upright,
         extra={"glass_ior": glass_ior, "vessel": vessel.to_dict(),
                "rim_height_m": float(vessel.rim_height_m), "max_outer_radius_m": float(vessel.max_outer_radius_m)},
+        vessel=vessel,
     )
+
+
+def level_liquids(objects: list[SceneObject]) -> list[SceneObject]:
+    """Re-level the liquid of every vessel that is not upright at its final pose (after settling).
+
+    The free surface is horizontal in the world: the liquid is the cavity below the plane
+    normal to ``R_world_obj^T e_z`` holding the same volume, less what would spill over the
+    mouth at that pose. Pieces, fill fraction, mass and centre of mass are updated.
+    """
+    out = []
+    for obj in objects:
+        if obj.vessel is None or obj.upright or obj.liquid is None:
+            out.append(obj)
+            continue
+        up_obj = obj.T_world_obj.rotation.T @ np.array([0.0, 0.0, 1.0])
+        fill, level = _level_liquid(obj.vessel, obj.fill_fraction, up_obj)
+        liquid = obj.liquid if level is not None else None
+        mp = _mass_with(obj.vessel, fill, None if level is None else level[0])
+        pieces = vessel_pieces(obj.vessel, obj.object_id, fill, float(obj.extra["glass_ior"]), liquid, level)
+        out.append(replace(obj, fill_fraction=fill, liquid=liquid, pieces_obj=pieces, mass_kg=float(mp.mass_kg),
+                           com_obj=np.asarray(mp.com_m, dtype=np.float64)))
+    return out
 
 
 # --------------------------------------------------------------- distractors
 DISTRACTOR_KINDS = ("box", "bottle", "tool")
+#: Linear RGB reflectance of aluminium at normal incidence (the tool shaft).
+ALUMINIUM_RGB = np.array([0.91, 0.92, 0.92])
+
+
+def _coated(base: Any, alpha: float, metallic: float = 0.0) -> dict[str, Any]:
+    """Disney ``principled`` BSDF: rough dielectric coat over a diffuse base (metallic 0) or a rough metal.
+
+    ``alpha`` is the GGX roughness (principled ``roughness = sqrt(alpha)``). Used instead of
+    ``roughplastic``, whose constructor integrates its coating tables (~70 ms a surface) and
+    whose IOR is compiled into the kernel; ``specular`` 0.5 is an IOR of 1.5.
+    """
+    return {"type": "principled", "base_color": base, "roughness": float(np.sqrt(alpha)), "metallic": float(metallic)}
+
 
 
 def _distractor_object(rng: np.random.Generator, object_id: int) -> SceneObject:
@@ -285,7 +396,7 @@ def _distractor_object(rng: np.random.Generator, object_id: int) -> SceneObject:
 
     kind = DISTRACTOR_KINDS[int(rng.integers(len(DISTRACTOR_KINDS)))]
     colour = rng.uniform(0.05, 0.9, 3)
-    plastic = {"type": "roughplastic", "alpha": float(rng.uniform(0.05, 0.4)), "diffuse_reflectance": colour}
+    plastic = _coated(colour, float(rng.uniform(0.05, 0.4)))
     parts: list[tuple[trimesh.Trimesh, dict[str, Any]]] = []
     if kind == "box":
         ext = rng.uniform([0.03, 0.03, 0.02], [0.12, 0.10, 0.10])
@@ -300,8 +411,7 @@ def _distractor_object(rng: np.random.Generator, object_id: int) -> SceneObject:
         body.apply_translation([0, 0, h / 2])
         neck = trimesh.creation.cylinder(radius=r * 0.4, height=0.25 * h, sections=24)
         neck.apply_translation([0, 0, h + 0.125 * h])
-        parts += [(body, plastic), (neck, {"type": "roughplastic", "alpha": 0.2,
-                                            "diffuse_reflectance": rng.uniform(0.05, 0.9, 3)})]
+        parts += [(body, plastic), (neck, _coated(rng.uniform(0.05, 0.9, 3), 0.2))]
         dims = {"radius_m": r, "height_m": h * 1.25}
         density = 600.0
     else:  # a screwdriver-like tool lying on the bench: handle + metal shaft along x
@@ -312,7 +422,7 @@ def _distractor_object(rng: np.random.Generator, object_id: int) -> SceneObject:
         shaft = trimesh.creation.cylinder(radius=0.003, height=sl, sections=12)
         shaft.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
         shaft.apply_translation([sl / 2, 0, hr])
-        metal = {"type": "roughconductor", "material": "Al", "alpha": float(rng.uniform(0.05, 0.3))}
+        metal = _coated(ALUMINIUM_RGB, float(rng.uniform(0.05, 0.3)), metallic=1.0)
         parts += [(handle, plastic), (shaft, metal)]
         dims = {"handle_radius_m": hr, "length_m": hl + sl}
         density = 900.0
@@ -333,6 +443,27 @@ def _distractor_object(rng: np.random.Generator, object_id: int) -> SceneObject:
                        pieces_obj=pieces, sim_body=body, upright=True)
 
 
+def bsdf_capacity(cfg: SceneConfig) -> list[dict[str, Any]]:
+    """One BSDF spec per instance the largest scene of ``cfg`` can need (for ``render.reserve_bsdfs``).
+
+    Values are placeholders; what matters is each spec's kind and which of its parameters are
+    textures, colours or numbers.
+    """
+    tex = {"texture": np.full((cfg.texture_size, cfg.texture_size, 3), 0.5, dtype=np.float32)}
+    grey = np.array([0.5, 0.45, 0.4])  # unequal channels: an RGB colour, as real draws are (equal ones load as grey)
+    n_vessels = max(1, int(cfg.clutter_vessels[1]))
+    n_parts = 2 * max(0, int(cfg.clutter_distractors[1]))  # a distractor has at most two parts
+    return ([_coated(tex, 0.2)] * 2 + [{"type": "diffuse", "reflectance": tex}]
+            + [_coated(grey, 0.2)] * n_parts
+            + [{"type": "plastic", "int_ior": WATER_IOR, "ext_ior": NOMINAL_GLASS_IOR, "diffuse_reflectance": grey},
+               {"type": "plastic", "int_ior": WATER_IOR, "ext_ior": AIR_IOR, "diffuse_reflectance": grey}] * n_vessels)
+
+
+def piece_capacity(cfg: SceneConfig) -> int:
+    """Most render pieces a scene of ``cfg`` can have: table, wall, 3 per vessel, 2 per distractor."""
+    return 2 + 3 * max(1, int(cfg.clutter_vessels[1])) + 2 * max(0, int(cfg.clutter_distractors[1]))
+
+
 def _spd(inertia: np.ndarray, mass: float) -> np.ndarray:
     """Symmetrise an inertia tensor (trimesh's about the origin is fine for settling) and floor its eigenvalues."""
     inertia = 0.5 * (inertia + inertia.T)
@@ -349,8 +480,11 @@ def _all_vertices(obj: SceneObject) -> np.ndarray:
 
 
 def _lying_rotation() -> np.ndarray:
-    """Rotation laying an object on its side (its axis along world x)."""
+    """Rotation laying an object on its side (its axis along world x); the world's up is then -x in "obj"."""
     return axis_angle_to_matrix(np.array([0.0, 1.0, 0.0]), np.pi / 2)
+
+
+_LYING_UP_OBJ = np.array([-1.0, 0.0, 0.0])
 
 
 def place_objects(rng: np.random.Generator, objects: list[SceneObject], spread_m: float,
@@ -408,7 +542,7 @@ def _surface_bsdf(rng: np.random.Generator, kind: str, size: int) -> dict[str, A
     tex = make_texture(kind, rng, size)
     if kind == "cloth":
         return {"type": "diffuse", "reflectance": {"texture": tex}}
-    return {"type": "roughplastic", "alpha": float(rng.uniform(0.08, 0.5)), "diffuse_reflectance": {"texture": tex}}
+    return _coated({"texture": tex}, float(rng.uniform(0.08, 0.5)))
 
 
 def world_pieces(rng: np.random.Generator, cfg: SceneConfig, T_world_cam: RigidTransform, target: np.ndarray
@@ -504,7 +638,7 @@ def sample_scene(rng: np.random.Generator, cfg: SceneConfig, scenario: str, intr
     for j in range(n_distractors):
         objects.append(_distractor_object(rng, n_vessels + j + 1))
     spread = cfg.single_spread_m if scenario == "single" else cfg.clutter_spread_m
-    objects = place_objects(rng, objects, spread, cfg.settle_seconds, timings)
+    objects = level_liquids(place_objects(rng, objects, spread, cfg.settle_seconds, timings))
     vessels = [o for o in objects if o.transparent] or objects
     target = np.mean([o.T_world_obj.translation for o in vessels], axis=0) if vessels else np.zeros(3)
     target = np.array([target[0], target[1], cfg.look_at_height_m])

@@ -1,0 +1,183 @@
+"""Path tracer for glass and liquids in the JIT variants, and the render loop that drives it.
+
+Why not Mitsuba's ``path``/``volpath``
+--------------------------------------
+Three costs of the built-in integrators on our scenes, measured on a 9-object clutter scene at
+320x240 and 64 spp (benchmarks/bench_synth.py):
+
+- Coloured liquids need ``volpath`` with an absorbing medium. Its delta tracking kills a path
+  with the probability of absorption and picks one colour channel per path, so tinted liquid
+  is noisy in brightness and colour, and the kernel is larger and ~25 % slower than ``path``.
+  Here the absorption is analytic: a path segment that ends on the inside of a liquid
+  interface (the geometric normal points along the ray) is weighted by Beer–Lambert
+  ``exp(-sigma_a * t)`` over its length ``t`` (between the two surface points). The liquid
+  meshes are closed and their normals point out of the liquid
+  (:func:`transgrasp.synth.scene.vessel_pieces`), so that is exactly the length travelled inside.
+- Mitsuba's ``dielectric`` stores its IOR as a compile-time constant, so every scene (a new
+  random IOR per vessel) compiled a new megakernel (~0.8 s). Here every smooth dielectric
+  interface is handled in the integrator with its relative IOR read from a per-shape table
+  (a kernel input), and the shapes carry one shared placeholder BSDF: the kernel does not
+  change from scene to scene and comes from Dr.Jit's kernel cache.
+- The film: several samples per pixel accumulate by parallel scatter-add, whose order can
+  vary between runs. Here samples of a pixel are consecutive lanes and are summed with
+  ``dr.block_sum`` (a fixed, sequential order), so the same seed gives the same bytes for
+  any thread count and any ``spp``.
+
+Everything else follows the standard unidirectional path tracer (as Mitsuba's ``path``): emitter
+sampling at non-delta surfaces with power-heuristic MIS against BSDF sampling, Russian roulette
+after ``rr_depth`` bounces on the throughput times the squared relative IOR.
+
+Dielectric interface convention (as Mitsuba's ``dielectric``): ``eta = int_ior / ext_ior``, the
+interior is the side the surface normal points away from. Refraction scales radiance by
+``eta_ti^2`` (solid-angle compression), reflection is chosen with the Fresnel reflectance.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import drjit as _dr  # this module is imported only once a Mitsuba variant is set (by the renderer)
+import mitsuba as _mi
+import numpy as np
+
+# Mitsuba's array types depend on the variant chosen at run time; the stubs know only one of them.
+dr: Any = _dr
+mi: Any = _mi
+
+__all__ = ["interface_tables", "render_radiance", "shape_registry_id"]
+
+#: Most path lanes traced in one kernel launch; more samples per pixel are split into passes
+#: (bounds the memory of the per-sample radiance, 12 bytes a lane).
+MAX_LANES = 1 << 23
+
+
+def shape_registry_id(shape: Any) -> int:
+    """Dr.Jit registry id of a Mitsuba shape: what ``reinterpret_array(UInt32, si.shape)`` gives in a kernel."""
+    return int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])
+
+
+def interface_tables(scene: Any, interfaces: dict[str, tuple[float, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    """Per-shape lookup tables indexed by registry id.
+
+    Args:
+        scene: the Mitsuba scene.
+        interfaces: shape id -> ``(eta, sigma_a_per_m (3,))`` for the smooth dielectric
+            interfaces; ``eta = int_ior / ext_ior``, ``sigma_a_per_m`` the absorption of the
+            medium on the interior side (0 for glass).
+
+    Returns:
+        ``eta`` (N,) float32 (0 = not an interface: use the shape's BSDF) and ``sigma`` (3, N) float32.
+    """
+    shapes = list(scene.shapes())
+    ids = [shape_registry_id(s) for s in shapes]
+    n = max(ids, default=0) + 1
+    eta = np.zeros(n, dtype=np.float32)
+    sigma = np.zeros((3, n), dtype=np.float32)
+    for shape, i in zip(shapes, ids):
+        entry = interfaces.get(shape.id())
+        if entry is not None:
+            eta[i] = float(entry[0])
+            sigma[:, i] = np.asarray(entry[1], dtype=np.float32)
+    return eta, sigma
+
+
+def _mis(pdf_a: Any, pdf_b: Any) -> Any:
+    """Power-heuristic MIS weight of strategy a against b."""
+    a2, b2 = dr.square(pdf_a), dr.square(pdf_b)
+    w = a2 / (a2 + b2)
+    return dr.select(dr.isfinite(w), w, 0.0)
+
+
+@dr.syntax
+def _radiance(scene: Any, sampler: Any, ray: Any, eta_table: Any, sigma_table: Any, max_depth: int,
+              rr_depth: int) -> Any:
+    """Radiance along camera rays (Spectrum per lane), traced into one symbolic loop."""
+    ctx = mi.BSDFContext()
+    L = mi.Spectrum(0.0)
+    beta = mi.Spectrum(1.0)
+    eta = mi.Float(1.0)
+    depth = mi.UInt32(0)
+    active = mi.Bool(True)
+    prev_si = dr.zeros(mi.SurfaceInteraction3f)
+    prev_pdf = mi.Float(1.0)
+    prev_delta = mi.Bool(True)
+    while dr.hint(active, max_iterations=max_depth, label="transgrasp_glass_path"):
+        si = scene.ray_intersect(ray, ray_flags=mi.RayFlags.All, coherent=(depth == 0))
+        valid = si.is_valid()
+        sid = dr.reinterpret_array(mi.UInt32, si.shape)
+        iface_eta = dr.gather(mi.Float, eta_table, sid, valid)
+        sigma = dr.gather(mi.Color3f, sigma_table, sid, valid)
+        # Beer–Lambert over the segment just travelled if it ran inside an absorbing liquid; its length
+        # from the previous surface point (the ray starts a self-intersection offset beyond it)
+        leaving = valid & (dr.dot(si.n, ray.d) > 0)
+        length = dr.select(depth > 0, dr.norm(si.p - prev_si.p), si.t)
+        beta[leaving] *= dr.exp(-sigma * length)
+        # emission reached by the previous BSDF sample (MIS against emitter sampling)
+        ds = mi.DirectionSample3f(scene, si=si, ref=prev_si)
+        em_pdf = scene.pdf_emitter_direction(prev_si, ds, ~prev_delta)
+        L += beta * _mis(prev_pdf, em_pdf) * ds.emitter.eval(si, active)
+        active_next = active & valid & (depth + 1 < max_depth)
+        iface = iface_eta > 0
+        # smooth dielectric interface: reflect with the Fresnel reflectance, else refract
+        r_i, cos_t, eta_it, eta_ti = mi.fresnel(mi.Frame3f.cos_theta(si.wi), iface_eta)
+        reflect = sampler.next_1d(active_next) <= r_i
+        wo_iface = dr.select(reflect, mi.reflect(si.wi), mi.refract(si.wi, cos_t, eta_ti))
+        w_iface = dr.select(reflect, 1.0, dr.square(eta_ti))
+        # any other surface: emitter sampling, then BSDF sampling
+        surf = active_next & ~iface
+        bsdf = si.bsdf(ray)
+        act_em = surf & mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
+        ds_em, em_weight = scene.sample_emitter_direction(si, sampler.next_2d(), True, act_em)
+        act_em &= ds_em.pdf != 0
+        b_val, b_pdf, bs, b_weight = bsdf.eval_pdf_sample(ctx, si, si.to_local(ds_em.d), sampler.next_1d(),
+                                                          sampler.next_2d(), surf)
+        mis_em = dr.select(ds_em.delta, 1.0, _mis(ds_em.pdf, b_pdf))
+        L[act_em] += beta * em_weight * b_val * mis_em
+        ray = si.spawn_ray(si.to_world(dr.select(iface, wo_iface, bs.wo)))
+        beta *= dr.select(iface, mi.Spectrum(w_iface), b_weight)
+        eta *= dr.select(iface, dr.select(reflect, 1.0, eta_it), bs.eta)
+        prev_si = si
+        prev_pdf = dr.select(iface, 1.0, bs.pdf)
+        prev_delta = iface | mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta)
+        depth[valid] += 1
+        beta_max = dr.max(beta)
+        rr_prob = dr.minimum(beta_max * dr.square(eta), 0.95)
+        rr_active = depth >= rr_depth
+        beta[rr_active] *= dr.rcp(rr_prob)
+        active = active_next & (~rr_active | (sampler.next_1d() < rr_prob)) & (beta_max != 0)
+    return L
+
+
+def render_radiance(scene: Any, sensor: Any, eta: np.ndarray, sigma: np.ndarray, *, width: int, height: int,
+                    spp: int, seed: int, max_depth: int, rr_depth: int) -> np.ndarray:
+    """Mean radiance per pixel, (H, W, 3) float32; same seed, same bytes.
+
+    Lane ``i`` of a pass traces sample ``i % spp_pass`` of pixel ``i // spp_pass`` (row-major),
+    at a uniformly jittered position in the pixel; ``sensor`` maps film positions in
+    ``[0, 1]^2`` to camera rays.
+    """
+    n_pix = width * height
+    spp_pass = int(spp)
+    while n_pix * spp_pass > MAX_LANES and spp_pass % 2 == 0:
+        spp_pass //= 2
+    passes = int(spp) // spp_pass
+    eta_table = mi.Float(np.ascontiguousarray(eta, dtype=np.float32))
+    # interleaved (r, g, b) per shape, read with a packed gather: a (3, N) table would put N in the kernel
+    sigma_table = mi.Float(np.ascontiguousarray(np.asarray(sigma, dtype=np.float32).T).ravel())
+    total = np.zeros((n_pix, 3), dtype=np.float64)
+    for k in range(passes):
+        lanes = n_pix * spp_pass
+        sampler = mi.load_dict({"type": "independent", "sample_count": spp_pass})
+        # an opaque seed: a literal one would be compiled into the kernel, a new kernel per sample
+        sampler.seed(dr.opaque(mi.UInt32, (int(seed) * 1_000_003 + k) & 0x7FFFFFFF), lanes)
+        pixel = dr.arange(mi.UInt32, lanes) // spp_pass
+        pos = mi.Vector2f(mi.Float(pixel % width), mi.Float(pixel // width)) + sampler.next_2d()
+        film_pos = pos * mi.ScalarVector2f(1.0 / width, 1.0 / height)
+        ray, ray_weight = sensor.sample_ray(0.0, sampler.next_1d(), film_pos, mi.Point2f(0.5))
+        L = _radiance(scene, sampler, mi.Ray3f(ray), eta_table, sigma_table, int(max_depth), int(rr_depth)) * ray_weight
+        ok = dr.isfinite(L.x) & dr.isfinite(L.y) & dr.isfinite(L.z)  # a NaN sample would poison its pixel
+        L = dr.select(ok, L, 0.0)
+        dr.eval(L)  # one kernel for all three channels
+        sums = [np.asarray(dr.block_sum(L[c], spp_pass), dtype=np.float64) for c in range(3)]
+        total += np.stack(sums, axis=-1)
+    return (total / float(spp)).reshape(height, width, 3).astype(np.float32)
