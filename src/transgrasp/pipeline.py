@@ -394,7 +394,8 @@ class Pipeline:
             depth_m: for depth='given' (H, W) metres.
             candidates: for candidates='given': one GraspGroup (each grasp's object_id = instance
                 index) or {instance index: GraspGroup}, in the camera frame.
-            target: 0-based instance index to grasp; default the object with the best S_final.
+            target: 0-based instance index to grasp (only it is grasp-checked, the other objects are only
+                located); default: every object is checked and the one with the best S_final is chosen.
             liquids: optional {instance index: (labware vessel, fill fraction)} when the operator knows
                 what a vessel holds: the centroid term then uses the liquid-aware centre of mass and the
                 plan is slosh-checked (its transport slowed to keep the spill margin).
@@ -450,6 +451,8 @@ class Pipeline:
             for obj in objects:
                 if obj.geometry is None or obj.cloud is None:
                     continue
+                if target is not None and obj.index != target:
+                    continue  # the caller named the object: the others are located but not grasp-checked
                 with timer.stage("candidates"):
                     if cfg.candidates == "given":
                         cands = self._given_candidates(candidates, obj.index)

@@ -139,3 +139,16 @@ def test_points_below_the_table_are_dropped_from_the_object(scene):
     assert kept.height == pytest.approx(clean.height, abs=0.02)
     assert np.linalg.norm(kept.centroid - clean.centroid) < 0.01
     assert np.linalg.norm(unfiltered.centroid - clean.centroid) > 0.03 or abs(unfiltered.height - clean.height) > 0.05
+
+
+def test_a_named_target_is_the_only_object_grasp_checked(scene):
+    frame, inst, depth = scene
+    two = Instances(
+        np.repeat(inst.boxes, 2, axis=0), np.ones(2), np.ones(2), np.repeat(inst.masks, 2, axis=0), inst.edge_map
+    )
+    res = _gt_pipeline()(frame, instances=two, depth_m=depth, target=1)
+    assert res.status == "ok" and res.chosen_object == 1
+    assert res.objects[0].geometry is not None and res.objects[0].scored is None
+    assert res.objects[1].scored is not None
+    both = _gt_pipeline()(frame, instances=two, depth_m=depth)
+    assert all(o.scored is not None for o in both.objects)
