@@ -35,12 +35,13 @@ model:
   depth_norm_m: 1.0
 loss:
   l1_weight: 1.0
-  l1_object_weight: 4.0
-  normal_weight: 0.1
-  mgr_weight: 0.01
+  l1_object_weight: 20.0
+  normal_weight: 0.5
+  normal_object_weight: 8.0
+  mgr_weight: 10.0
   mgr_alpha_high: 1.0
   mgr_alpha_decay: 0.1
-  mgr_on: prediction
+  mgr_on: error
 freeze_stages: 0
 completer:
   keep_valid_outside_masks: true
@@ -56,7 +57,7 @@ data:
   edge_dropout: 0.1
 train:
   epochs: 40
-  max_steps: 600
+  max_steps: 150
   batch_size: 8
   num_workers: 0
   grad_clip_norm: 10.0
@@ -64,13 +65,13 @@ train:
   seed: 0
   device: auto
   eval_every_steps: 0
-  checkpoint_every_steps: 100
+  checkpoint_every_steps: 50
   keep_checkpoints: 3
   log_every_steps: 10
-  max_minutes: 42.0
+  max_minutes: 0.0
   optim:
     name: adamw
-    lr: 0.001
+    lr: 0.0003
     momentum: 0.9
     betas:
     - 0.9
@@ -78,7 +79,7 @@ train:
     weight_decay: 0.0001
   schedule:
     name: cosine
-    warmup_steps: 50
+    warmup_steps: 10
     warmup_factor: 0.001
     milestones:
     - 0.67
