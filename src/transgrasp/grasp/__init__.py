@@ -19,7 +19,13 @@ from transgrasp.grasp.adapters import (
 from transgrasp.grasp.analytic import CylinderScene, cylinder_scene, transform_scene
 from transgrasp.grasp.com import com_on_axis, vessel_com
 from transgrasp.grasp.contacts import JawContacts, jaw_contacts
-from transgrasp.grasp.gripper import GripperConfig, TablePlane, count_points_between_fingers, gripper_collisions
+from transgrasp.grasp.gripper import (
+    GripperConfig,
+    TablePlane,
+    count_points_between_fingers,
+    gripper_collides,
+    gripper_collisions,
+)
 from transgrasp.grasp.refine import (
     COMPONENTS,
     GATES,
@@ -55,6 +61,7 @@ __all__ = [
     "cylinder_scene",
     "from_contact_graspnet_poses",
     "from_graspnet",
+    "gripper_collides",
     "gripper_collisions",
     "jaw_contacts",
     "load_contact_graspnet_npz",
