@@ -57,7 +57,7 @@ data:
   edge_dropout: 0.1
 train:
   epochs: 40
-  max_steps: 150
+  max_steps: 300
   batch_size: 8
   num_workers: 0
   grad_clip_norm: 10.0
