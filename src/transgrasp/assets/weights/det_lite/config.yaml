@@ -62,7 +62,7 @@ data:
     min_mask_pixels: 4
 train:
   epochs: 30
-  max_steps: 1400
+  max_steps: 250
   batch_size: 4
   num_workers: 0
   grad_clip_norm: 10.0
@@ -73,10 +73,10 @@ train:
   checkpoint_every_steps: 100
   keep_checkpoints: 3
   log_every_steps: 10
-  max_minutes: 45.0
+  max_minutes: 0.0
   optim:
     name: sgd
-    lr: 0.01
+    lr: 0.005
     momentum: 0.9
     betas:
     - 0.9
@@ -84,7 +84,7 @@ train:
     weight_decay: 0.0001
   schedule:
     name: cosine
-    warmup_steps: 200
+    warmup_steps: 20
     warmup_factor: 0.001
     milestones:
     - 0.67
