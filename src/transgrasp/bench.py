@@ -27,20 +27,13 @@ __all__ = ["BENCH_SEEDS", "bench_frames", "run_bench"]
 BENCH_SEEDS = (7, 11, 23)
 
 
-def _gt_instances(masks: np.ndarray) -> Instances:
-    from transgrasp.datasets import edge_map_from_masks
-
-    boxes = [[xs.min(), ys.min(), xs.max() + 1, ys.max() + 1] for ys, xs in (np.nonzero(m) for m in masks)]
-    n = len(masks)
-    return Instances(np.asarray(boxes, np.float32).reshape(-1, 4), np.ones(n), np.ones(n), masks,
-                     edge_map_from_masks(masks, masks.shape[1:]))
-
-
 def bench_frames(
     data: Path | None, n_frames: int, width: int, height: int
 ) -> list[tuple[RGBDFrame, Instances | None, np.ndarray | None]]:
     """The benchmark's frames with their ground truth ``(frame, glass instances, GT depth)``: the first
     ``n_frames`` samples of ``data``, or generated scenes (ground truth ``None`` where a dataset has none)."""
+    from transgrasp.datasets import instances_from_masks
+
     frames: list[tuple[RGBDFrame, Instances | None, np.ndarray | None]] = []
     if data is not None:
         from transgrasp.datasets import open_dataset
@@ -52,7 +45,7 @@ def bench_frames(
             T_base_cam = None if T is None else RigidTransform.from_matrix(np.asarray(T), "cam", "base")
             f = s.to_frame("raw")
             glass = s.masks[s.transparent] if len(s.masks) else s.masks
-            inst = _gt_instances(glass) if len(glass) and s.depth_gt_m is not None else None
+            inst = instances_from_masks(glass) if len(glass) and s.depth_gt_m is not None else None
             frames.append((RGBDFrame(f.rgb, f.depth_m, f.intrinsics, T_base_cam=T_base_cam), inst, s.depth_gt_m))
         return frames
     from transgrasp.sim.campaign import generate_scene
@@ -68,7 +61,7 @@ def bench_frames(
         )
         glass = [o.object_id for o in scene.objects if o.transparent and np.any(sample.instance_ids == o.object_id)]
         masks = np.stack([sample.instance_ids == i for i in glass]) if glass else np.zeros((0, height, width), bool)
-        frames.append((frame, _gt_instances(masks) if glass else None, sample.depth_gt_m))
+        frames.append((frame, instances_from_masks(masks) if glass else None, sample.depth_gt_m))
     return frames
 
 

@@ -57,7 +57,7 @@ def match_instances_to_ids(inst: Instances, instance_ids: np.ndarray) -> list[in
 
 
 def _gt_instances(sample: Any, scene: Any) -> Instances:
-    from transgrasp.datasets import edge_map_from_masks
+    from transgrasp.datasets import instances_from_masks
 
     glass = [o for o in scene.objects if o.transparent and np.any(sample.instance_ids == o.object_id)]
     masks = (
@@ -65,17 +65,7 @@ def _gt_instances(sample: Any, scene: Any) -> Instances:
         if glass
         else np.zeros((0, *sample.instance_ids.shape), bool)
     )
-    boxes = []
-    for m in masks:
-        ys, xs = np.nonzero(m)
-        boxes.append([xs.min(), ys.min(), xs.max() + 1, ys.max() + 1])
-    return Instances(
-        np.asarray(boxes, np.float32).reshape(-1, 4),
-        np.ones(len(glass)),
-        np.ones(len(glass)),
-        masks,
-        edge_map_from_masks(masks, masks.shape[1:]),
-    )
+    return instances_from_masks(masks)
 
 
 def _liquids(inst: Instances, sample: Any) -> dict[int, tuple[Any, float]]:

@@ -86,19 +86,9 @@ def instances_from_id_image(path: str | Path, shape: tuple[int, int]) -> Instanc
         raise InputError(f"{path} is {ids.shape[1]}x{ids.shape[0]} but the frame is {shape[1]}x{shape[0]}")
     values = [int(v) for v in np.unique(ids) if v != 0]
     masks = np.stack([ids == v for v in values]) if values else np.zeros((0, *shape), bool)
-    boxes = []
-    for m in masks:
-        ys, xs = np.nonzero(m)
-        boxes.append([xs.min(), ys.min(), xs.max() + 1, ys.max() + 1])
-    from transgrasp.datasets import edge_map_from_masks
+    from transgrasp.datasets import instances_from_masks
 
-    return Instances(
-        boxes=np.asarray(boxes, np.float32).reshape(-1, 4),
-        labels=np.ones(len(values), np.int64),
-        scores=np.ones(len(values), np.float32),
-        masks=masks,
-        edge_map=edge_map_from_masks(masks, shape),
-    )
+    return instances_from_masks(masks)
 
 
 def load_frame(

@@ -13,7 +13,7 @@ from transgrasp.core.errors import InputError
 from transgrasp.datasets.cleargrasp import ClearGraspRealDataset, ClearGraspSyntheticDataset
 from transgrasp.datasets.coco import CocoDataset
 from transgrasp.datasets.graspnet import GraspNetDataset
-from transgrasp.datasets.sample import Dataset, Sample, boxes_from_masks, edge_map_from_masks
+from transgrasp.datasets.sample import Dataset, Sample, boxes_from_masks, edge_map_from_masks, instances_from_masks
 from transgrasp.datasets.split import Subset, iterate, split_dataset, split_ids
 from transgrasp.datasets.synthetic import SYNTH_CATEGORIES, SynthDataset
 from transgrasp.datasets.trans10k import Trans10KDataset
@@ -35,6 +35,7 @@ __all__ = [
     "boxes_from_masks",
     "detect_kind",
     "edge_map_from_masks",
+    "instances_from_masks",
     "iterate",
     "open_dataset",
     "split_dataset",

@@ -30,6 +30,7 @@ __all__ = [
     "boxes_from_masks",
     "edge_map_from_masks",
     "instances_from_id_image",
+    "instances_from_masks",
     "masks_from_binary",
 ]
 
@@ -197,6 +198,15 @@ def boxes_from_masks(masks: np.ndarray) -> np.ndarray:
         if rows.size:
             out[i] = (cols[0], rows[0], cols[-1] + 1, rows[-1] + 1)
     return out
+
+
+def instances_from_masks(masks: np.ndarray) -> Instances:
+    """Known (N, H, W) bool masks as :class:`Instances` — label 1, score 1, their boxes and contour edge map — the
+    form a ground-truth or user-given segmentation enters the pipeline in."""
+    masks = np.asarray(masks, dtype=bool)
+    n = masks.shape[0]
+    edge = edge_map_from_masks(masks, masks.shape[1:])
+    return Instances(boxes_from_masks(masks), np.ones(n), np.ones(n), masks, edge)
 
 
 def edge_map_from_masks(masks: np.ndarray, image_size: tuple[int, int]) -> np.ndarray:
