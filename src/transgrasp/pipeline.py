@@ -53,8 +53,12 @@ from transgrasp.grasp import (
     score_grasps,
     vessel_com,
 )
+from transgrasp.shape import NoModel, RevolutionModel, ShapeConfig, fit_standing_revolution
 
-__all__ = ["ObjectResult", "Pipeline", "PipelineConfig", "PipelineResult", "largest_depth_group"]
+__all__ = ["DEPTH_SOURCES", "ObjectResult", "Pipeline", "PipelineConfig", "PipelineResult", "largest_depth_group"]
+
+DEPTH_SOURCES = {0: "missing", 1: "measured", 2: "model", 3: "completed"}
+"""Codes of ``PipelineResult.depth_source_map``: 'completed' = the network, classical fill or a given depth."""
 
 
 @dataclass
@@ -63,9 +67,18 @@ class PipelineConfig:
 
     segmentation: Literal["network", "given"] = "network"
     """'network': TransGraspNet-Det; 'given': Instances passed to the call (e.g. ground truth)."""
-    depth: Literal["network", "classical", "raw", "given"] = "network"
-    """'network': TransGraspNet-Depth; 'classical': IP-Basic-style fill inside the masks; 'raw': sensor depth as is;
-    'given': a depth passed to the call."""
+    depth: Literal["model", "network", "classical", "raw", "given"] = "model"
+    """'model': each object's one-view model (:mod:`transgrasp.shape`) rendered where it explains the mask, and
+    ``depth_fallback`` for the pixels no model explains; 'network': TransGraspNet-Depth; 'classical': IP-Basic-style
+    fill inside the masks; 'raw': sensor depth as is; 'given': a depth passed to the call."""
+    depth_fallback: Literal["network", "classical", "raw"] = "classical"
+    """With depth='model': how the pixels no model explains are completed."""
+    object_model: Literal["revolution", "off"] = "revolution"
+    """'revolution': fit a standing solid of revolution to every mask from the silhouette, the bench plane and the
+    depth returns that agree with it; where it fits, its completed surface (front and back) and frame are what the
+    grasp is planned on, whatever the depth source. 'off': plan on the back-projected (completed) depth only."""
+    shape: ShapeConfig = field(default_factory=ShapeConfig)
+    """Object-model fitting settings."""
     candidates: Literal["sampler", "given"] = "sampler"
     """'sampler': our antipodal sampler; 'given': a GraspGroup passed to the call (graspnetAPI/Contact-GraspNet)."""
     transparent_labels_only: bool = False
@@ -80,6 +93,8 @@ class PipelineConfig:
     depth_gap_m: float = 0.03
     """A mask whose depths split into groups separated by more than this gap holds more than the object (the
     wall or another vessel behind it); only the largest group is kept (0 = keep every depth)."""
+    model_surface_step_m: float = 0.003
+    """Spacing of the points sampled on an object model's surface (the grasp stage's object cloud)."""
     max_scene_points: int = 20000
     """Scene points used for collision checks (randomly subsampled, seeded)."""
     normals: Literal["image", "knn"] = "image"
@@ -96,6 +111,10 @@ class PipelineConfig:
     seed: int = 0
     """Seed of every random choice in the pipeline."""
 
+    def depth_stage(self) -> str:
+        """The per-pixel completion that runs: ``depth``, or ``depth_fallback`` under depth='model'."""
+        return self.depth_fallback if self.depth == "model" else self.depth
+
 
 @dataclass
 class ObjectResult:
@@ -110,6 +129,8 @@ class ObjectResult:
     geometry: ObjectGeometry | None = None
     scored: ScoredGrasps | None = None
     choice: Grasp | Refusal | None = None
+    model: RevolutionModel | NoModel | None = None
+    """The one-view object model, or why there is none (None: not attempted)."""
     skipped: str | None = None
     """Why the object got no grasp analysis (too few points, ...), else None."""
 
@@ -140,6 +161,8 @@ class PipelineResult:
     plan: Any | None
     timings_s: dict[str, float]
     notes: list[str] = field(default_factory=list)
+    depth_source_map: np.ndarray | None = None
+    """(H, W) uint8 where each completed depth pixel came from: see :data:`DEPTH_SOURCES`."""
 
     @property
     def status(self) -> str:
@@ -182,6 +205,8 @@ class PipelineResult:
                     height_m=g.height,
                     axis_method=g.axis_method,
                 )
+            if obj.model is not None:
+                entry["model"] = obj.model.to_dict()
             if isinstance(obj.choice, Refusal):
                 entry["refusal"] = obj.choice.to_dict()
             objects.append(entry)
@@ -192,6 +217,7 @@ class PipelineResult:
             "grasps": grasps,
             "objects": objects,
             "depth_source": self.depth_source,
+            "depth_source_share": self._source_share(),
             "depth_scale": depth_scale,
             "image_size": list(self.frame.shape),
             "timings_s": self.timings_s,
@@ -200,6 +226,14 @@ class PipelineResult:
         if self.plan is not None:
             doc["plan"] = self.plan.to_dict()
         return doc
+
+    def _source_share(self) -> dict[str, float] | None:
+        """Share of the masks' pixels by depth source (None without a source map)."""
+        if self.depth_source_map is None or len(self.instances) == 0:
+            return None
+        sel = self.instances.masks.any(axis=0)
+        codes = self.depth_source_map[sel]
+        return {name: round(float((codes == k).mean()), 4) for k, name in DEPTH_SOURCES.items()}
 
 
 def largest_depth_group(depths_m: np.ndarray, gap_m: float) -> np.ndarray:
@@ -252,8 +286,11 @@ class Pipeline:
         self.config = config or PipelineConfig()
         if self.config.segmentation == "network" and segmenter is None:
             raise InputError("segmentation='network' needs a segmenter; use Pipeline.from_pretrained() or pass one")
-        if self.config.depth == "network" and completer is None:
-            raise InputError("depth='network' needs a completer; use Pipeline.from_pretrained() or pass one")
+        if self.config.depth_stage() == "network" and completer is None:
+            raise InputError(
+                f"depth={self.config.depth!r} needs a completer (the depth network); use Pipeline.from_pretrained(), "
+                "pass one, or choose depth_fallback='classical'"
+            )
         self.segmenter = segmenter
         self.completer = completer
 
@@ -272,7 +309,7 @@ class Pipeline:
             from transgrasp.perception.inference import Segmenter
 
             segmenter = Segmenter.from_pretrained(det_weights, device=device)
-        if config.depth == "network":
+        if config.depth_stage() == "network":
             from transgrasp.depth.inference import Completer
 
             completer = Completer.from_pretrained(depth_weights, device=device)
@@ -288,25 +325,47 @@ class Pipeline:
             return given
         return self.segmenter(frame.rgb)  # type: ignore[no-any-return]
 
-    def _complete(self, frame: RGBDFrame, inst: Instances, given: np.ndarray | None, notes: list[str]) -> np.ndarray:
-        mode = self.config.depth
+    def _complete(
+        self, frame: RGBDFrame, inst: Instances, given: np.ndarray | None, notes: list[str],
+        objects: list[ObjectResult],
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The completed depth (H, W) metres and its per-pixel source map (codes in :data:`DEPTH_SOURCES`)."""
+        mode = self.config.depth_stage()
+        raw = frame.depth_m
         if mode == "raw":
-            return frame.depth_m
-        if mode == "given":
+            depth = raw
+        elif mode == "given":
             if given is None:
-                raise InputError("depth='given' needs depth_m=... in the call")
+                raise InputError(f"depth={self.config.depth!r} needs depth_m=... in the call")
             depth = np.asarray(given, dtype=np.float32)
             if depth.shape != frame.shape:
                 raise InputError(f"given depth is {depth.shape} but the frame is {frame.shape}")
-            return depth
-        masks = inst.masks if len(inst) else None
-        if mode == "classical":
-            from transgrasp.depth.classical import ClassicalCompleter
+        else:
+            masks = inst.masks if len(inst) else None
+            if mode == "classical":
+                from transgrasp.depth.classical import ClassicalCompleter
 
-            return ClassicalCompleter()(frame.rgb, frame.depth_m, masks=masks)
-        result = self.completer.complete(frame.rgb, frame.depth_m, edge_map=inst.edge_map, masks=masks)
-        notes.extend(result.notes)
-        return result.depth_m  # type: ignore[no-any-return]
+                depth = ClassicalCompleter()(frame.rgb, raw, masks=masks)
+            else:
+                result = self.completer.complete(frame.rgb, raw, edge_map=inst.edge_map, masks=masks)
+                notes.extend(result.notes)
+                depth = result.depth_m
+        source = np.where(raw > 0, 1, 0).astype(np.uint8)
+        source[(depth > 0) & ((raw <= 0) | (depth != raw))] = 3
+        if self.config.depth == "model":
+            depth = np.array(depth, dtype=np.float32, copy=True)
+            for obj in objects:
+                if not isinstance(obj.model, RevolutionModel):
+                    continue
+                mask = inst.masks[obj.index]
+                rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+                box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1)
+                d_model, _ = obj.model.render(frame.intrinsics, bbox=box)
+                sel = mask & (d_model > 0)
+                depth[sel] = d_model[sel]
+                source[sel] = 2
+        source[depth <= 0] = 0
+        return depth, source
 
     def _object_cloud(
         self, depth: np.ndarray, frame: RGBDFrame, mask: np.ndarray, table: TablePlane | None = None
@@ -362,6 +421,28 @@ class Pipeline:
         pts = backproject(crop, K_crop, mask=sel)
         return PointCloud(pts, normals[sel].astype(np.float64), "cam"), None
 
+    def _fit_models(
+        self, frame: RGBDFrame, inst: Instances, objects: list[ObjectResult], table: TablePlane | None,
+        target: int | None, notes: list[str],
+    ) -> None:
+        """A one-view object model per mask (see :mod:`transgrasp.shape`), or the reason there is none."""
+        cfg = self.config
+        if cfg.object_model == "off" or not cfg.shape.enabled:
+            return
+        if table is None:
+            for obj in objects:
+                obj.model = NoModel("no support plane was found, and a one-view model stands on one", "no_plane")
+            return
+        union = inst.masks.any(axis=0) if len(inst) else None
+        for obj in objects:
+            mask = inst.masks[obj.index]
+            others = None
+            if union is not None and len(inst) > 1:
+                others = union & ~mask
+            obj.model = fit_standing_revolution(
+                mask, frame.intrinsics, table, depth_m=frame.depth_m, occluders=others, cfg=cfg.shape
+            )
+
     def _fit_table(self, points: np.ndarray, frame: RGBDFrame, notes: list[str]) -> TablePlane:
         """The support plane from the background cloud: RANSAC (a wall or distractors don't tilt it), normal
         toward the camera; with a ``T_base_cam`` the plane must lie within 30 degrees of the base's horizontal."""
@@ -410,8 +491,6 @@ class Pipeline:
         reasons: list[str] = []
         with timer.stage("segmentation"):
             inst = self._segment(frame, instances)
-        with timer.stage("depth"):
-            depth = self._complete(frame, inst, depth_m, notes)
         objects = [
             ObjectResult(i, int(inst.labels[i]), float(inst.scores[i]), int(inst.masks[i].sum()))
             for i in range(len(inst))
@@ -420,8 +499,27 @@ class Pipeline:
             raise InputError(f"table plane must be in the camera frame 'cam', got {table.frame!r}")
         if len(inst) == 0:
             reasons.append("no glassware detected in the frame")
-        if not (depth > 0).any():
+        if not (frame.depth_m > 0).any() and cfg.depth_stage() != "given":
             reasons.append("the depth image has no valid pixel (all 0 = missing); check the depth file and its scale")
+        if not reasons:
+            with timer.stage("table"):
+                # the bench is what the sensor sees best: fit it on the raw depth outside every mask
+                background = (frame.depth_m > 0) & ~inst.masks.any(axis=0)
+                if table is None and background.sum() >= 200:
+                    try:
+                        table = self._fit_table(
+                            backproject(frame.depth_m, frame.intrinsics, mask=background), frame, notes
+                        )
+                    except InputError as exc:
+                        notes.append(f"no table plane fitted ({exc}); table collisions not checked")
+                elif table is None:
+                    notes.append("too little background depth to fit the table plane; table collisions not checked")
+            with timer.stage("models"):
+                self._fit_models(frame, inst, objects, table, target, notes)
+        with timer.stage("depth"):
+            depth, source_map = self._complete(frame, inst, depth_m, notes, objects)
+        if not (depth > 0).any() and not reasons:
+            reasons.append("the completed depth has no valid pixel; check the depth file and its scale")
         scene_points = np.zeros((0, 3))
         if not reasons:
             with timer.stage("geometry"):
@@ -429,16 +527,16 @@ class Pipeline:
                 scene_points = backproject(depth, frame.intrinsics)
                 if len(scene_points) > cfg.max_scene_points:
                     scene_points = scene_points[rng.choice(len(scene_points), cfg.max_scene_points, replace=False)]
-                background = (depth > 0) & ~inst.masks.any(axis=0)
-                if table is None and background.sum() >= 200:
-                    try:
-                        table = self._fit_table(backproject(depth, frame.intrinsics, mask=background), frame, notes)
-                    except InputError as exc:
-                        notes.append(f"no table plane fitted ({exc}); table collisions not checked")
-                elif table is None:
-                    notes.append("too little background depth to fit the table plane; table collisions not checked")
                 up = table.normal if table is not None else None
+                extra = []
                 for obj in objects:
+                    if isinstance(obj.model, RevolutionModel):
+                        # the model's whole surface: its unseen back is an obstacle for the other objects' grasps
+                        pts, nrm = obj.model.surface(step_m=cfg.model_surface_step_m)
+                        obj.cloud = PointCloud(pts, nrm, "cam")
+                        obj.geometry = obj.model.to_geometry()
+                        extra.append(pts)
+                        continue
                     cloud, why = self._object_cloud(depth, frame, inst.masks[obj.index], table)
                     if cloud is None:
                         obj.skipped = why
@@ -448,6 +546,8 @@ class Pipeline:
                         obj.geometry = fit_object_frame(cloud, up_hint=up, min_points=cfg.min_object_points)
                     except InputError as exc:
                         obj.skipped = f"object frame could not be fitted: {exc}"
+                if extra:
+                    scene_points = np.concatenate([scene_points, *extra])
             for obj in objects:
                 if obj.geometry is None or obj.cloud is None:
                     continue
@@ -495,7 +595,7 @@ class Pipeline:
             frame=frame,
             instances=inst,
             depth_completed_m=depth,
-            depth_source=cfg.depth,
+            depth_source=cfg.depth if cfg.depth != "model" else f"model+{cfg.depth_fallback}",
             objects=objects,
             table=table,
             chosen_object=chosen_object if chosen is not None else None,
@@ -505,6 +605,7 @@ class Pipeline:
             plan=plan,
             timings_s=timings,
             notes=notes,
+            depth_source_map=source_map,
         )
 
     @staticmethod

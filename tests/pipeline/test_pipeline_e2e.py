@@ -98,6 +98,8 @@ def test_largest_depth_group_keeps_the_continuous_surface():
 
 
 def _geometry(frame, inst, depth, **cfg):
+    """The object frame from the per-pixel cloud (the one-view model is off: these tests are about the cloud)."""
+    cfg.setdefault("object_model", "off")
     res = Pipeline(PipelineConfig(segmentation="given", depth="given", **cfg))(frame, instances=inst, depth_m=depth)
     return res.objects[0].geometry
 
@@ -117,6 +119,25 @@ def test_depth_behind_the_glass_is_dropped_from_the_object(scene):
     assert np.linalg.norm(kept.centroid - clean.centroid) < 0.01
     # the same frame without the filter: the far pixels pull the fit off
     assert np.linalg.norm(unfiltered.centroid - clean.centroid) > 0.03 or abs(unfiltered.height - clean.height) > 0.05
+
+
+def test_the_object_model_ignores_depth_seen_through_the_glass(scene):
+    """With the one-view model (the default), returns 30 cm past the glass move neither its axis nor its size."""
+    frame, inst, depth = scene
+    m = inst.masks[0]
+    ys, _ = np.nonzero(m)
+    top = m & (np.arange(m.shape[0])[:, None] < np.percentile(ys, 40))
+    seen_through = np.where(top, depth + 0.30, depth).astype(np.float32)
+    cfg = PipelineConfig(segmentation="given", depth="model", depth_fallback="raw")
+    # the model takes its evidence from the sensor's depth: put the corrupted depth in the frame itself
+    geo = [
+        Pipeline(cfg)(RGBDFrame(frame.rgb, d, frame.intrinsics), instances=inst).objects[0].geometry
+        for d in (depth, seen_through)
+    ]
+    clean, through = geo
+    assert clean.axis_method == through.axis_method == "model"
+    assert np.linalg.norm(through.centroid - clean.centroid) < 0.002
+    assert through.radius == pytest.approx(clean.radius, abs=0.001)
 
 
 def test_points_below_the_table_are_dropped_from_the_object(scene):

@@ -100,7 +100,8 @@ class ObjectGeometry:
         height: metres: extent along the axis.
         extents: (3,) metres: extent along axis and two orthogonal cross directions.
         frame: frame of all vectors.
-        axis_method: ``"normals"`` (revolution fit) or ``"pca"`` (fallback).
+        axis_method: ``"normals"`` (revolution fit to the cloud's normals), ``"model"`` (a one-view object model
+            from :mod:`transgrasp.shape`) or ``"pca"`` (fallback).
         circle_rms_m: RMS distance of the axis to the wall normal lines in the cross plane (NaN for PCA).
         n_points: points used.
     """
@@ -111,7 +112,7 @@ class ObjectGeometry:
     height: float
     extents: np.ndarray
     frame: str = "cam"
-    axis_method: Literal["normals", "pca"] = "pca"
+    axis_method: Literal["normals", "model", "pca"] = "pca"
     circle_rms_m: float = float("nan")
     n_points: int = 0
     cross_axes: np.ndarray = field(default_factory=lambda: np.eye(3)[1:])

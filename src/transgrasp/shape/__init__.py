@@ -1,0 +1,11 @@
+"""One-view object models: solids of revolution fitted from a mask, the support plane and the camera.
+
+The model replaces the sensor's glass depth (mostly missing or seen-through) as the foundation of the
+grasp: it gives the object frame (axis, centre), the completed surface all around with normals, its
+depth and normals rendered into the image, and a fit quality the safety gates can use.
+"""
+
+from transgrasp.shape.fit import PlaneLike, ShapeConfig, fit_standing_revolution
+from transgrasp.shape.model import NoModel, RevolutionModel, orthonormal_pair
+
+__all__ = ["NoModel", "PlaneLike", "RevolutionModel", "ShapeConfig", "fit_standing_revolution", "orthonormal_pair"]

@@ -1,0 +1,436 @@
+"""Fitting a standing solid of revolution from one view: mask + support plane + camera (+ agreeing depth returns).
+
+Why this works on glass
+-----------------------
+A vessel standing on a bench is a union of horizontal disks ``D(h)`` of radius ``r(h)`` centred on
+its axis, and the bench plane is what the sensor sees best (1–2 mm off glass). With the plane and
+the camera known, the silhouette alone fixes the object in metres:
+
+* **Carving (the visual hull of one view).** A ray through a pixel *outside* the mask misses every
+  disk, so at each height ``h`` the radius is below the distance from the axis of every outside ray
+  where it crosses the plane at height ``h``. The crossings of a ray with the horizontal planes do not
+  depend on where the vessel stands, so they are computed once; for a candidate foot position ``f``
+  (2-D, on the plane) the profile is ``r(h) = min over outside rays |x_h(ray) − f|`` — the largest solid
+  of revolution whose image stays inside the mask. Only the mask's boundary is needed (the midpoints
+  between an inside and an outside pixel, where a rendered mask's true edge lies on average), and
+  boundary next to another object's mask or the image border does not carve (the object may continue
+  behind it).
+* **Where it stands.** The foot is found by maximising how much of the mask the carved model covers
+  (minus what it covers outside), starting from the foot circle behind the mask's nearest bench
+  crossing. Sideways this is sharp (the two contours balance); along the line of sight it is weaker.
+* **Depth returns as evidence, not foundation.** Scaling the model about the camera centre keeps its
+  silhouette; the returns that agree with the model within ``agree_m`` choose the scale. Returns on
+  glass lie mostly *behind* the surface (the sensor sees through), so the scale is a low percentile of
+  ``raw / model`` depth — the front of the agreeing set — and is bounded (the bench already fixes it to a
+  few millimetres).
+
+References: the silhouette of a surface of revolution fixes its profile up to the pose (Wong,
+Mendonça & Cipolla 2004; Colombo, Del Bimbo & Pernici 2005); here the support plane supplies the pose.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from scipy import ndimage
+
+from transgrasp.core.camera import CameraIntrinsics
+from transgrasp.core.errors import InputError
+from transgrasp.shape.model import NoModel, Quality, RevolutionModel, orthonormal_pair
+
+__all__ = ["PlaneLike", "ShapeConfig", "fit_standing_revolution"]
+
+
+class PlaneLike(Protocol):
+    """A support plane ``height(p) = normal · p + offset_m`` in the camera frame (``TablePlane`` is one)."""
+
+    normal: np.ndarray
+    offset_m: float
+    frame: str
+
+
+@dataclass
+class ShapeConfig:
+    """One-view object model settings."""
+
+    enabled: bool = True
+    """Fit models at all (off: the pipeline uses the per-pixel depth only)."""
+    height_step_m: float = 0.002
+    """Spacing of the profile samples along the axis."""
+    max_height_m: float = 0.45
+    """Tallest vessel considered (the tallest catalogue cylinder is 0.36 m)."""
+    min_height_m: float = 0.015
+    """Shorter models are rejected (``too_small``)."""
+    min_radius_m: float = 0.003
+    """The profile ends where the carved radius drops below this (the top of the vessel)."""
+    max_radius_m: float = 0.15
+    """Radii above this are implausible for lab glassware (``implausible_size``)."""
+    foot_band_m: float = 0.02
+    """The foot circle's radius is the carved radius in this band above the bench."""
+    min_mask_px: int = 100
+    """Masks with fewer pixels get no model (``too_small``)."""
+    occluder_px: int = 3
+    """Mask boundary within this many pixels of another object's mask or the image border does not carve."""
+    coverage_samples: int = 3000
+    """Mask pixels (and as many around it) sampled to score a foot position."""
+    search_step_m: float = 0.008
+    """First step of the foot search (halved down to ``search_min_step_m``)."""
+    search_min_step_m: float = 0.0005
+    """Final resolution of the foot search."""
+    use_depth: bool = True
+    """Let agreeing depth returns set the scale along the line of sight."""
+    agree_m: float = 0.010
+    """A return within this of the model's depth agrees with it."""
+    front_percentile: float = 20.0
+    """Scale = this percentile of raw/model depth over the agreeing returns (the front of the set: returns on
+    glass lie behind the surface)."""
+    min_agree: int = 30
+    """Fewer agreeing returns leave the scale at 1 (plane and silhouette only)."""
+    max_scale_change: float = 0.04
+    """The returns may move the model by at most this fraction of its distance (±24 mm at 0.6 m)."""
+    good_iou: float = 0.85
+    """Model silhouette vs mask IoU at or above which the fit is ``good``."""
+    fair_iou: float = 0.70
+    """... ``fair`` at or above this, ``poor`` below."""
+    min_iou: float = 0.50
+    """Below this there is no model (``poor_fit``)."""
+
+
+def _fill_holes(mask: np.ndarray) -> np.ndarray:
+    return ndimage.binary_fill_holes(mask)
+
+
+def _boundary_midpoints(inside: np.ndarray, blocked: np.ndarray) -> np.ndarray:
+    """(M, 2) ``(u, v)`` crop coordinates halfway between each inside pixel and its outside 4-neighbour
+    (pairs whose outside pixel is ``blocked`` are left out)."""
+    pts = []
+    for axis in (0, 1):
+        a = inside[:-1, :] if axis == 0 else inside[:, :-1]
+        b = inside[1:, :] if axis == 0 else inside[:, 1:]
+        ba = blocked[1:, :] if axis == 0 else blocked[:, 1:]
+        bb = blocked[:-1, :] if axis == 0 else blocked[:, :-1]
+        for sel in (a & ~b & ~ba, ~a & b & ~bb):
+            r, c = np.nonzero(sel)
+            if axis == 0:
+                pts.append(np.column_stack([c.astype(float), r + 0.5]))
+            else:
+                pts.append(np.column_stack([c + 0.5, r.astype(float)]))
+    return np.concatenate(pts) if pts else np.zeros((0, 2))
+
+
+class _Crossings:
+    """Where pixel rays cross the horizontal planes ``h = heights`` above the support, in plane coordinates.
+
+    Plane coordinates: ``E @ p`` for a point ``p`` (E = two unit vectors in the plane); the camera stands
+    above the origin. Rays that never come down to a height (looking up) cross it at infinity.
+    """
+
+    def __init__(self, uv: np.ndarray, K: CameraIntrinsics, up: np.ndarray, cam_height_m: float,
+                 E: np.ndarray, heights: np.ndarray):
+        rays = np.column_stack([(uv[:, 0] - K.cx) / K.fx, (uv[:, 1] - K.cy) / K.fy, np.ones(len(uv))])
+        alpha = rays @ up  # height change per metre of depth (< 0: the ray goes down)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (heights[None, :] - cam_height_m) / alpha[:, None]  # (R, K) planar depth at each height
+        t = np.where((alpha[:, None] < -1e-9) & (t > 0), t, np.inf)
+        ed = rays @ E.T  # (R, 2)
+        finite = np.isfinite(t)
+        tt = np.where(finite, t, 0.0)
+        # two contiguous float32 planes: the distance tests below are the fit's inner loop
+        self.xa = np.where(finite, tt * ed[:, :1], 1e3).astype(np.float32)  # (R, K)
+        self.xb = np.where(finite, tt * ed[:, 1:], 1e3).astype(np.float32)
+        self.t = t
+
+    def dist2(self, f: np.ndarray) -> np.ndarray:
+        """(R, K) squared horizontal distance of each crossing from the axis at plane point ``f``."""
+        a = self.xa - np.float32(f[0])
+        b = self.xb - np.float32(f[1])
+        return a * a + b * b
+
+    def dist(self, f: np.ndarray) -> np.ndarray:
+        """(R, K) horizontal distance of each crossing from the axis at plane point ``f``."""
+        return np.sqrt(self.dist2(f))
+
+
+def _front_vertex(
+    x: np.ndarray, x_min: np.ndarray, direction: np.ndarray, side: np.ndarray, r_guess: float
+) -> np.ndarray:
+    """The front of the foot circle from the outline's bench crossings near the nearest one.
+
+    The nearest single crossing is biased toward the camera by up to half a pixel (a mask's edge lies anywhere
+    between two pixel centres, and a minimum picks the extreme); a parabola fitted to the crossings of the
+    front arc (along-sight position against sideways position) averages that quantisation out.
+    """
+    along = (x - x_min) @ direction
+    lat = (x - x_min) @ side
+    sel = (np.abs(lat) <= 0.6 * r_guess) & (along <= 0.25 * r_guess)
+    if sel.sum() < 6:
+        return x_min
+    A = np.column_stack([np.ones(sel.sum()), lat[sel], lat[sel] ** 2])
+    coef, *_ = np.linalg.lstsq(A, along[sel], rcond=None)
+    a, b, c = coef
+    if c <= 1e-9:
+        return x_min
+    s_v = float(np.clip(-b / (2 * c), -0.6 * r_guess, 0.6 * r_guess))
+    return x_min + (a + b * s_v + c * s_v**2) * direction + s_v * side
+
+
+def _sample_rows(n: int, k: int, rng_seed: int = 0) -> np.ndarray:
+    if n <= k:
+        return np.arange(n)
+    return np.sort(np.random.default_rng(rng_seed).choice(n, size=k, replace=False))
+
+
+def fit_standing_revolution(
+    mask: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    plane: PlaneLike,
+    *,
+    depth_m: np.ndarray | None = None,
+    occluders: np.ndarray | None = None,
+    cfg: ShapeConfig | None = None,
+) -> RevolutionModel | NoModel:
+    """The standing solid of revolution that explains ``mask`` on ``plane`` (see the module docstring).
+
+    Args:
+        mask: (H, W) bool modal mask of one object.
+        intrinsics: the image's intrinsics.
+        plane: the support plane in the camera frame (normal up, toward the camera side).
+        depth_m: optional (H, W) float32 raw depth (0 = missing) whose agreeing returns set the scale.
+        occluders: optional (H, W) bool: pixels of other objects (the mask may continue behind them).
+        cfg: settings.
+
+    Returns:
+        :class:`RevolutionModel` (camera frame), or :class:`NoModel` with the reason.
+    """
+    cfg = cfg or ShapeConfig()
+    H, W = intrinsics.height, intrinsics.width
+    mask = np.asarray(mask)
+    if mask.shape != (H, W) or mask.dtype != bool:
+        raise InputError(f"mask must be a ({H}, {W}) bool array for these intrinsics, got {mask.shape} {mask.dtype}")
+    if occluders is not None and np.asarray(occluders).shape != (H, W):
+        raise InputError(f"occluders must be ({H}, {W}), got {np.asarray(occluders).shape}")
+    if depth_m is not None and np.asarray(depth_m).shape != (H, W):
+        raise InputError(f"depth_m must be ({H}, {W}), got {np.asarray(depth_m).shape}")
+    if getattr(plane, "frame", "cam") != "cam":
+        raise InputError(f"the support plane must be in the camera frame 'cam', got {plane.frame!r}")
+    up = np.asarray(plane.normal, dtype=np.float64)
+    up = up / np.linalg.norm(up)
+    cam_h = float(plane.offset_m)
+    if cam_h <= 0.02:
+        return NoModel("the camera is not above the support plane (check the plane's orientation)", "no_plane")
+    n_px = int(mask.sum())
+    if n_px < cfg.min_mask_px:
+        return NoModel(f"the mask has {n_px} pixels (need {cfg.min_mask_px}) — too small to model", "too_small")
+
+    # ---- crop with a margin; the blocked zone: other objects and the image border
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    m = cfg.occluder_px + 2
+    y0, y1 = max(rows[0] - m, 0), min(rows[-1] + m + 1, H)
+    x0, x1 = max(cols[0] - m, 0), min(cols[-1] + m + 1, W)
+    inside = _fill_holes(mask[y0:y1, x0:x1])
+    blocked = np.zeros_like(inside)
+    b = cfg.occluder_px
+    if occluders is not None:
+        occ = np.asarray(occluders, bool)[y0:y1, x0:x1] & ~inside
+        blocked |= ndimage.binary_dilation(occ, iterations=b) if b > 0 else occ
+    border = np.zeros_like(inside)
+    border[:, : max(b - x0, 0)] = True
+    border[:, max(W - b - x0, 0):] = True
+    border[: max(b - y0, 0), :] = True
+    border[max(H - b - y0, 0):, :] = True
+    blocked |= border
+    notes: list[str] = []
+    if blocked[ndimage.binary_dilation(inside) & ~inside].mean() > 0.25:
+        notes.append("more than a quarter of the outline touches another object or the image border")
+
+    ring_uv = [*_boundary_midpoints(inside, blocked), x0, y0]
+    if len(ring_uv) < 8:
+        return NoModel("the mask has no free outline to carve (occluded or cut by the border all round)", "no_model")
+    E = orthonormal_pair(up)
+    top_h = min(cfg.max_height_m, cam_h - 0.01)
+    iv, iu = np.nonzero(inside)
+    ov, ou = np.nonzero(~inside & ~blocked)
+    in_uv = [*np.column_stack([iu, iv]).astype(float), x0, y0]
+    out_uv = [*np.column_stack([ou, ov]).astype(float), x0, y0]
+
+    inside_free = inside | blocked  # the object may continue behind blocked pixels
+
+    def centre_inside(f: np.ndarray, hs: np.ndarray) -> np.ndarray:
+        """(K,) whether the axis point at each height projects into the mask (or a blocked pixel)."""
+        p = (-cam_h * up + E.T @ f)[None, :] + hs[:, None] * up[None, :]
+        z = p[:, 2]
+        ok = z > 1e-3
+        u = np.rint(intrinsics.fx * p[:, 0] / np.where(ok, z, 1) + intrinsics.cx).astype(int) - x0
+        v = np.rint(intrinsics.fy * p[:, 1] / np.where(ok, z, 1) + intrinsics.cy).astype(int) - y0
+        ok &= (u >= 0) & (u < inside.shape[1]) & (v >= 0) & (v < inside.shape[0])
+        res = np.zeros(len(hs), bool)
+        res[ok] = inside_free[v[ok], u[ok]]
+        # outside the crop: only the image border can hide the object
+        out = ~ok & (z > 1e-3)
+        uu, vv = u[out] + x0, v[out] + y0
+        res[out] = (uu < 0) | (uu >= W) | (vv < 0) | (vv >= H)
+        return res
+
+    class _Stage:
+        """Crossings of the outline and of sampled pixels at one height spacing (coarse search, fine profile)."""
+
+        def __init__(self, step_m: float, top_m: float, n_ring: int, n_samples: int):
+            self.heights = np.arange(0.0, top_m, step_m)
+            self.ring = _Crossings(ring_uv[_sample_rows(len(ring_uv), n_ring, 0)], intrinsics, up, cam_h, E,
+                                   self.heights)
+            si = _sample_rows(len(in_uv), n_samples, 1)
+            so = _sample_rows(len(out_uv), n_samples, 2)
+            self.n_in, self.n_out = len(si), len(so)
+            self.samp = _Crossings(np.concatenate([in_uv[si], out_uv[so]]), intrinsics, up, cam_h, E, self.heights)
+
+        def carve(self, f: np.ndarray) -> np.ndarray:
+            r = np.minimum(np.sqrt(self.ring.dist2(f).min(axis=0).astype(np.float64)), cfg.max_radius_m)
+            # a disk whose centre is seen outside the mask is empty (the outline alone cannot tell: a disk
+            # seen wholly outside the mask never crosses it)
+            return np.where(centre_inside(f, self.heights), r, 0.0)
+
+        def covered(self, f: np.ndarray) -> np.ndarray:
+            r = self.carve(f).astype(np.float32)
+            return (self.samp.dist2(f) <= (r * r)[None, :]).any(axis=1)
+
+        def score(self, f: np.ndarray) -> float:
+            c = self.covered(f)
+            return float(c[: self.n_in].sum()) / max(self.n_in, 1) - float(c[self.n_in:].sum()) / max(self.n_in, 1)
+
+    # ---- first guess: the foot circle behind the outline's nearest crossing of the bench
+    probe = _Crossings(ring_uv, intrinsics, up, cam_h, E, np.zeros(1))
+    x0_ring = np.column_stack([probe.xa[:, 0], probe.xb[:, 0]]).astype(np.float64)
+    fin = np.isfinite(probe.t[:, 0])
+    if not fin.any():
+        return NoModel("no ray of the mask comes down to the support plane (the camera looks above it)", "no_plane")
+    near = int(np.argmin(np.where(fin, np.hypot(x0_ring[:, 0], x0_ring[:, 1]), np.inf)))
+    x_front = x0_ring[near]
+    direction = x_front / max(np.linalg.norm(x_front), 1e-9)
+    side = np.array([-direction[1], direction[0]])
+    width_px = float(np.ptp(iu)) + 1
+    r_guess = 0.5 * width_px * float(probe.t[near, 0]) / intrinsics.fx
+    x_front = _front_vertex(x0_ring[fin], x_front, direction, side, r_guess)
+
+    def foot_at(r_foot: float, s_side: float) -> np.ndarray:
+        return x_front + r_foot * direction + s_side * side
+
+    # the height range from a coarse carve at the first guess
+    coarse = _Stage(3 * cfg.height_step_m, top_h, 400, 10)
+    r_c = coarse.carve(foot_at(r_guess, 0.0))
+    tall = np.flatnonzero(r_c >= cfg.min_radius_m)
+    top_fine = min(top_h, (float(coarse.heights[tall[-1]]) if tall.size else 0.0) + 6 * cfg.height_step_m)
+    stage = _Stage(cfg.height_step_m, max(top_fine, 4 * cfg.height_step_m), min(len(ring_uv), 800),
+                   cfg.coverage_samples // 2)
+    low_band = (stage.heights > 0) & (stage.heights <= cfg.foot_band_m)
+
+    def best_side(r_foot: float, s0: float, half: float) -> float:
+        """Sideways position maximising coverage (golden-section search on a bracket, then the best sample)."""
+        lo, hi = s0 - half, s0 + half
+        g = (np.sqrt(5) - 1) / 2
+        a_, b_ = hi - g * (hi - lo), lo + g * (hi - lo)
+        fa, fb = stage.score(foot_at(r_foot, a_)), stage.score(foot_at(r_foot, b_))
+        while hi - lo > cfg.search_min_step_m:
+            if fa >= fb:
+                hi, b_, fb = b_, a_, fa
+                a_ = hi - g * (hi - lo)
+                fa = stage.score(foot_at(r_foot, a_))
+            else:
+                lo, a_, fa = a_, b_, fb
+                b_ = lo + g * (hi - lo)
+                fb = stage.score(foot_at(r_foot, b_))
+        return (lo + hi) / 2
+
+    def foot_gap(r_foot: float, s_side: float) -> float:
+        """Carved radius just above the bench minus the assumed foot radius: 0 where the foot circle fits."""
+        r = stage.carve(foot_at(r_foot, s_side))
+        return float(r[low_band].max()) - r_foot if low_band.any() else 0.0
+
+    r_foot, s_side = r_guess, 0.0
+    for _ in range(3):
+        s_side = best_side(r_foot, s_side, max(r_foot, 0.01))
+        # secant steps on the foot-circle condition along the line of sight
+        r_a, g_a = r_foot, foot_gap(r_foot, s_side)
+        r_b = r_a + g_a if abs(g_a) > 1e-6 else r_a + 1e-3
+        g_b = foot_gap(r_b, s_side)
+        for _ in range(8):
+            if abs(g_b - g_a) < 1e-9 or abs(g_b) < 2e-4:
+                break
+            r_a, g_a, r_b = r_b, g_b, r_b - g_b * (r_b - r_a) / (g_b - g_a)
+            r_b = float(np.clip(r_b, cfg.min_radius_m, cfg.max_radius_m))
+            g_b = foot_gap(r_b, s_side)
+        r_foot = r_b
+    f = foot_at(r_foot, s_side)
+    heights = stage.heights
+    full = _Stage(cfg.height_step_m, heights[-1] + cfg.height_step_m / 2, len(ring_uv), cfg.coverage_samples)
+    carve, covered = full.carve, full.covered
+    heights = full.heights
+    si = np.arange(full.n_in)
+    so = np.arange(full.n_out)
+    is_in = np.arange(full.n_in + full.n_out) < full.n_in
+
+    # ---- the profile at the foot found, trimmed at the top, lightly smoothed
+    r = carve(f)
+    r = ndimage.median_filter(r, size=3, mode="nearest")
+    low = np.flatnonzero(r < cfg.min_radius_m)
+    low = low[low > 0]
+    end = int(low[0]) if low.size else len(r)
+    if end < 2:
+        return NoModel("the carved profile is empty (the mask does not look like a vessel standing on the bench)",
+                       "not_on_plane")
+    heights_k, radii_k = heights[:end].copy(), r[:end].copy()
+    if end < len(r):  # close the top where the radius ran out
+        heights_k = np.append(heights_k, heights[end])
+        radii_k = np.append(radii_k, 0.0)
+    foot = -cam_h * up + E.T @ f
+    model = RevolutionModel(axis=up, foot=foot, heights_m=heights_k, radii_m=radii_k, pose="standing")
+    if model.height_m < cfg.min_height_m:
+        return NoModel(f"the model is {model.height_m * 1e3:.0f} mm tall (need {cfg.min_height_m * 1e3:.0f} mm)",
+                       "too_small")
+    if model.body_radius_m >= cfg.max_radius_m * 0.999:
+        return NoModel(f"the model's radius reaches {cfg.max_radius_m * 1e3:.0f} mm — not a lab vessel",
+                       "implausible_size")
+    c = covered(f)
+    inter = float(c[is_in].sum()) / max(len(si), 1) * len(iv)
+    outside_cov = float(c[~is_in].sum()) / max(len(so), 1) * len(ov)
+    iou = inter / (len(iv) + outside_cov)
+
+    # ---- the scale along the line of sight from the returns that agree with the model
+    scale, n_agree, residual = 1.0, 0, float("nan")
+    if cfg.use_depth and depth_m is not None:
+        d = np.asarray(depth_m, dtype=np.float32)[y0:y1, x0:x1]
+        sel = inside & (d > 0) & np.isfinite(d)
+        vv, uu = np.nonzero(sel)
+        pick = _sample_rows(len(vv), 4000, 3)
+        vv, uu = vv[pick], uu[pick]
+        if len(vv):
+            raw = d[vv, uu].astype(np.float64)
+            rays = np.column_stack([(uu + x0 - intrinsics.cx) / intrinsics.fx,
+                                    (vv + y0 - intrinsics.cy) / intrinsics.fy, np.ones(len(uu))])
+            t_model, _ = model.intersect(rays)
+            ok = np.isfinite(t_model)
+            agree = ok & (np.abs(raw - np.where(ok, t_model, 0)) <= cfg.agree_m)
+            n_agree = int(agree.sum())
+            if n_agree >= cfg.min_agree:
+                ratio = raw[agree] / t_model[agree]
+                s = float(np.percentile(ratio, cfg.front_percentile))
+                if abs(s - 1) > cfg.max_scale_change:
+                    notes.append(f"the agreeing returns asked for a {100 * (s - 1):+.1f}% scale; bounded to "
+                                 f"±{100 * cfg.max_scale_change:.0f}% (is the vessel standing on something?)")
+                scale = float(np.clip(s, 1 - cfg.max_scale_change, 1 + cfg.max_scale_change))
+                residual = float(np.median(np.abs(raw[agree] - scale * t_model[agree])))
+    if scale != 1.0:
+        model = model.scaled_about_camera(scale)
+    quality: Quality = "good" if iou >= cfg.good_iou else ("fair" if iou >= cfg.fair_iou else "poor")
+    model = _with(model, iou=float(iou), n_agree=n_agree, residual_m=residual, quality=quality, notes=tuple(notes))
+    if iou < cfg.min_iou:
+        return NoModel(f"a standing solid of revolution explains only {100 * iou:.0f}% of the mask "
+                       f"(need {100 * cfg.min_iou:.0f}%)", "poor_fit")
+    return model
+
+
+def _with(model: RevolutionModel, **kw: Any) -> RevolutionModel:
+    from dataclasses import replace
+
+    return replace(model, **kw)

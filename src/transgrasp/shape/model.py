@@ -1,0 +1,316 @@
+"""A fitted one-view object model: a solid of revolution standing on the support plane.
+
+Convention
+----------
+Camera frame "cam" (OpenCV: x right, y down, z forward), metres. The model is the solid
+``{foot + h·axis + ρ·u : 0 ≤ h ≤ H, u ⟂ axis, |u| = 1, 0 ≤ ρ ≤ r(h)}`` with ``r`` linear
+between the profile samples ``(heights_m[k], radii_m[k])`` (a stack of conical frusta, closed
+by the disks at both ends). ``axis`` is the unit "up" direction (away from the bench),
+``foot`` the axis point at ``h = 0`` (on the bench for a standing vessel).
+
+Rendering casts the ray of every pixel centre ``(u, v)`` (integer coordinates), written as
+``t · ((u − cx)/fx, (v − cy)/fy, 1)`` so that the ray parameter ``t`` *is* the planar depth z,
+and intersects it with each frustum exactly (a quadratic in ``t``); the nearest hit gives the
+depth and the analytic outward normal.
+
+>>> import numpy as np
+>>> from transgrasp.core.camera import CameraIntrinsics
+>>> m = RevolutionModel(axis=np.array([0.0, -1.0, 0.0]), foot=np.array([0.0, 0.05, 0.5]),
+...                     heights_m=np.array([0.0, 0.1]), radii_m=np.array([0.03, 0.03]))
+>>> K = CameraIntrinsics(fx=500.0, fy=500.0, cx=50.0, cy=50.0, width=101, height=101)
+>>> depth, _ = m.render(K)
+>>> round(float(depth[50, 50]), 4)   # the front of a 30 mm cylinder whose axis is 0.5 m away
+0.47
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
+
+import numpy as np
+
+from transgrasp.core.camera import CameraIntrinsics
+from transgrasp.core.errors import InputError
+from transgrasp.geometry.fitting import ObjectGeometry
+
+__all__ = ["NoModel", "RevolutionModel", "orthonormal_pair"]
+
+Quality = Literal["good", "fair", "poor"]
+
+
+def orthonormal_pair(axis: np.ndarray) -> np.ndarray:
+    """(2, 3) unit vectors orthogonal to ``axis`` and to each other (a right-handed ``e1, e2, axis``)."""
+    a = np.asarray(axis, dtype=np.float64)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
+    e1 = np.cross(helper, a)
+    e1 /= np.linalg.norm(e1)
+    return np.stack([e1, np.cross(a, e1)])
+
+
+@dataclass(frozen=True)
+class NoModel:
+    """No object model could be fitted; ``reason`` says why (one line, names what is missing)."""
+
+    reason: str
+    code: str = "no_model"
+    """Machine-readable reason: ``no_model``, ``no_plane``, ``not_on_plane``, ``poor_fit``, ``too_small``, ..."""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"model": None, "code": self.code, "reason": self.reason}
+
+
+@dataclass(frozen=True)
+class RevolutionModel:
+    """A solid of revolution in the camera frame.
+
+    Attributes:
+        axis: (3,) unit symmetry axis, pointing up (away from the support).
+        foot: (3,) metres: the axis point at ``h = 0``.
+        heights_m: (K,) ascending heights along the axis, first 0.
+        radii_m: (K,) non-negative radii at those heights (linear in between).
+        pose: ``"standing"`` (axis along the bench normal) or ``"lying"``.
+        frame: frame of every vector (``"cam"``).
+        iou: silhouette of the model vs the mask it was fitted to.
+        scale: factor the depth returns applied to the silhouette-and-plane model (about the camera centre).
+        n_agree: depth returns that agreed with the model and fixed ``scale``.
+        residual_m: median |raw − model| depth over those returns (NaN without any).
+        quality: ``good`` / ``fair`` / ``poor`` (see :class:`transgrasp.shape.ShapeConfig`).
+        notes: what the fit noticed (e.g. carving disabled along an occluded side).
+    """
+
+    axis: np.ndarray
+    foot: np.ndarray
+    heights_m: np.ndarray
+    radii_m: np.ndarray
+    pose: Literal["standing", "lying"] = "standing"
+    frame: str = "cam"
+    iou: float = float("nan")
+    scale: float = 1.0
+    n_agree: int = 0
+    residual_m: float = float("nan")
+    quality: Quality = "good"
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        a = np.asarray(self.axis, dtype=np.float64).reshape(-1)
+        f = np.asarray(self.foot, dtype=np.float64).reshape(-1)
+        h = np.asarray(self.heights_m, dtype=np.float64).reshape(-1)
+        r = np.asarray(self.radii_m, dtype=np.float64).reshape(-1)
+        if a.shape != (3,) or f.shape != (3,) or not (np.isfinite(a).all() and np.isfinite(f).all()):
+            raise InputError("RevolutionModel axis and foot must be finite 3-vectors")
+        if np.linalg.norm(a) < 1e-9:
+            raise InputError("RevolutionModel axis must be non-zero")
+        if h.shape != r.shape or h.size < 2:
+            raise InputError(f"RevolutionModel needs >= 2 profile samples of equal length, got {h.shape}, {r.shape}")
+        if not (np.isfinite(h).all() and np.isfinite(r).all()) or np.any(np.diff(h) <= 0) or np.any(r < 0):
+            raise InputError("RevolutionModel heights must increase and radii must be finite and >= 0")
+        object.__setattr__(self, "axis", a / np.linalg.norm(a))
+        object.__setattr__(self, "foot", f)
+        object.__setattr__(self, "heights_m", h)
+        object.__setattr__(self, "radii_m", r)
+
+    # ------------------------------------------------------------ summaries
+    @property
+    def height_m(self) -> float:
+        return float(self.heights_m[-1] - self.heights_m[0])
+
+    @property
+    def max_radius_m(self) -> float:
+        return float(self.radii_m.max())
+
+    @property
+    def body_radius_m(self) -> float:
+        """The radius of the vessel's body: the median radius over the middle 60% of its height."""
+        h = self.heights_m
+        mid = (h >= h[0] + 0.2 * self.height_m) & (h <= h[0] + 0.8 * self.height_m)
+        return float(np.median(self.radii_m[mid])) if mid.any() else self.max_radius_m
+
+    @property
+    def centre(self) -> np.ndarray:
+        """(3,) the axis point at mid-height."""
+        return self.foot + self.axis * (self.heights_m[0] + self.heights_m[-1]) / 2
+
+    def radius_at(self, h_m: np.ndarray | float) -> np.ndarray:
+        """Radius at heights ``h_m`` (0 outside the profile)."""
+        h = np.asarray(h_m, dtype=np.float64)
+        r = np.interp(h, self.heights_m, self.radii_m)
+        return np.where((h < self.heights_m[0]) | (h > self.heights_m[-1]), 0.0, r)
+
+    def volume_m3(self) -> float:
+        """Volume of the frustum stack (exact for the piecewise-linear profile)."""
+        h, r = self.heights_m, self.radii_m
+        dh = np.diff(h)
+        return float(np.sum(np.pi * dh / 3 * (r[:-1] ** 2 + r[:-1] * r[1:] + r[1:] ** 2)))
+
+    def scaled_about_camera(self, s: float) -> RevolutionModel:
+        """The model scaled by ``s`` about the camera centre: same silhouette, every depth times ``s``."""
+        return replace(self, foot=self.foot * s, heights_m=self.heights_m * s, radii_m=self.radii_m * s,
+                       scale=self.scale * s)
+
+    def to_geometry(self) -> ObjectGeometry:
+        """The object frame the grasp refiner uses: axis, centre (mid-height on the axis), body radius, height."""
+        E = orthonormal_pair(self.axis)
+        d = 2 * self.max_radius_m
+        return ObjectGeometry(
+            centroid=self.centre, axis=self.axis.copy(), radius=self.body_radius_m, height=self.height_m,
+            extents=np.array([self.height_m, d, d]), frame=self.frame, axis_method="model",
+            circle_rms_m=float("nan"), n_points=0, cross_axes=E,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "model": "revolution",
+            "pose": self.pose,
+            "frame": self.frame,
+            "axis": self.axis.tolist(),
+            "foot_m": self.foot.tolist(),
+            "centre_m": self.centre.tolist(),
+            "height_m": self.height_m,
+            "body_radius_m": self.body_radius_m,
+            "max_radius_m": self.max_radius_m,
+            "volume_ml": self.volume_m3() * 1e6,
+            "iou": self.iou,
+            "scale": self.scale,
+            "n_agree": self.n_agree,
+            "residual_m": None if not np.isfinite(self.residual_m) else self.residual_m,
+            "quality": self.quality,
+            "profile": {"heights_m": self.heights_m.round(5).tolist(), "radii_m": self.radii_m.round(5).tolist()},
+            "notes": list(self.notes),
+        }
+
+    # ------------------------------------------------------------ geometry
+    def surface(self, step_m: float = 0.002) -> tuple[np.ndarray, np.ndarray]:
+        """Points on the whole closed surface (wall all around, both end disks) and their outward unit normals.
+
+        Returns ``(points (N, 3), normals (N, 3))`` in ``frame``, about ``step_m`` apart.
+        """
+        if step_m <= 0:
+            raise InputError(f"step_m must be positive, got {step_m}")
+        E = orthonormal_pair(self.axis)
+        h0, h1 = self.heights_m[0], self.heights_m[-1]
+        hs = np.linspace(h0, h1, max(int(np.ceil((h1 - h0) / step_m)) + 1, 2))
+        rs = np.interp(hs, self.heights_m, self.radii_m)
+        slope = np.gradient(self.radii_m, self.heights_m)
+        ss = np.interp(hs, self.heights_m, slope)
+        pts, nrm = [], []
+        for h, r, s in zip(hs, rs, ss):
+            if r < 1e-4:
+                continue
+            n_t = max(int(np.ceil(2 * np.pi * r / step_m)), 8)
+            th = 2 * np.pi * np.arange(n_t) / n_t
+            u = np.cos(th)[:, None] * E[0] + np.sin(th)[:, None] * E[1]
+            pts.append(self.foot + h * self.axis + r * u)
+            n = u - s * self.axis
+            nrm.append(n / np.linalg.norm(n, axis=1, keepdims=True))
+        for h, r, sign in ((h0, self.radii_m[0], -1.0), (h1, self.radii_m[-1], 1.0)):
+            if r < step_m:
+                continue
+            rings = np.arange(step_m, r, step_m)
+            for rr in np.concatenate([[0.0], rings]):
+                n_t = 1 if rr == 0 else max(int(np.ceil(2 * np.pi * rr / step_m)), 6)
+                th = 2 * np.pi * np.arange(n_t) / n_t
+                u = np.cos(th)[:, None] * E[0] + np.sin(th)[:, None] * E[1]
+                pts.append(self.foot + h * self.axis + rr * u)
+                nrm.append(np.tile(sign * self.axis, (n_t, 1)))
+        return np.concatenate(pts), np.concatenate(nrm)
+
+    def _ray_coeffs(self, rays: np.ndarray) -> tuple[np.ndarray, ...]:
+        E = orthonormal_pair(self.axis)
+        alpha = rays @ self.axis
+        beta = -float(self.axis @ self.foot)
+        g1, g2 = rays @ E[0], rays @ E[1]
+        d1, d2 = -float(E[0] @ self.foot), -float(E[1] @ self.foot)
+        return alpha, beta, g1, g2, d1, d2, E
+
+    def intersect(self, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest hit of rays ``t · rays[i]`` (rays with z = 1, so ``t`` is planar depth).
+
+        Returns ``(t (N,), normals (N, 3))``: ``t = inf`` and NaN normals where a ray misses.
+        """
+        rays = np.asarray(rays, dtype=np.float64).reshape(-1, 3)
+        alpha, beta, g1, g2, d1, d2, E = self._ray_coeffs(rays)
+        h, r = self.heights_m, self.radii_m
+        s = np.diff(r) / np.diff(h)  # (K-1,) slope of each frustum
+        A = alpha[:, None] * s[None, :]  # r(h(t)) = A t + B
+        B = r[None, :-1] + s[None, :] * (beta - h[None, :-1])
+        c2 = (g1**2 + g2**2)[:, None] - A**2
+        c1 = 2 * ((g1 * d1 + g2 * d2)[:, None] - A * B)
+        c0 = (d1**2 + d2**2) - B**2
+        best = np.full(len(rays), np.inf)
+        seg = np.full(len(rays), -1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            disc = c1**2 - 4 * c2 * c0
+            sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+            lin = np.abs(c2) < 1e-12
+            for sign in (-1.0, 1.0):
+                t = np.where(lin, -c0 / c1, (-c1 + sign * sq) / (2 * c2))
+                hh = alpha[:, None] * t + beta
+                ok = (t > 0) & (hh >= h[None, :-1] - 1e-9) & (hh <= h[None, 1:] + 1e-9) & (A * t + B >= -1e-9)
+                t = np.where(ok, t, np.inf)
+                k = np.argmin(t, axis=1)
+                tk = t[np.arange(len(rays)), k]
+                better = tk < best
+                best[better], seg[better] = tk[better], k[better]
+            # the end disks
+            for hk, rk, cap in ((h[0], r[0], -2), (h[-1], r[-1], -3)):
+                t = (hk - beta) / alpha
+                rho2 = (g1 * t + d1) ** 2 + (g2 * t + d2) ** 2
+                ok = np.isfinite(t) & (t > 0) & (rho2 <= rk**2)
+                better = ok & (t < best)
+                best[better], seg[better] = t[better], cap
+        normals = np.full((len(rays), 3), np.nan)
+        hit = np.isfinite(best)
+        if hit.any():
+            t = best[hit]
+            x = g1[hit] * t + d1
+            y = g2[hit] * t + d2
+            rho = np.maximum(np.hypot(x, y), 1e-12)
+            k = seg[hit]
+            sk = np.where(k >= 0, s[np.clip(k, 0, len(s) - 1)], 0.0)
+            n = (x / rho)[:, None] * E[0] + (y / rho)[:, None] * E[1] - sk[:, None] * self.axis
+            n /= np.linalg.norm(n, axis=1, keepdims=True)
+            n[k == -2] = -self.axis
+            n[k == -3] = self.axis
+            normals[hit] = n
+        return best, normals
+
+    def project_bbox(self, intrinsics: CameraIntrinsics, margin_px: int = 2) -> tuple[int, int, int, int] | None:
+        """``(x0, y0, x1, y1)`` (exclusive ends) of the model's image, clipped to the image; None if not in view."""
+        pts, _ = self.surface(step_m=max(self.max_radius_m / 4, 0.002))
+        if np.any(pts[:, 2] <= 1e-3):
+            x0, y0, x1, y1 = 0, 0, intrinsics.width, intrinsics.height
+        else:
+            u = intrinsics.fx * pts[:, 0] / pts[:, 2] + intrinsics.cx
+            v = intrinsics.fy * pts[:, 1] / pts[:, 2] + intrinsics.cy
+            x0 = max(int(np.floor(u.min())) - margin_px, 0)
+            y0 = max(int(np.floor(v.min())) - margin_px, 0)
+            x1 = min(int(np.ceil(u.max())) + margin_px + 1, intrinsics.width)
+            y1 = min(int(np.ceil(v.max())) + margin_px + 1, intrinsics.height)
+        if x1 <= x0 or y1 <= y0:
+            return None
+        return x0, y0, x1, y1
+
+    def render(
+        self, intrinsics: CameraIntrinsics, bbox: tuple[int, int, int, int] | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Depth (H, W) float32 metres (0 = not the model) and unit normals (H, W, 3) float32 (NaN off the model).
+
+        Only the pixels of ``bbox`` (default: the model's projected box) are cast.
+        """
+        H, W = intrinsics.height, intrinsics.width
+        depth = np.zeros((H, W), np.float32)
+        normals = np.full((H, W, 3), np.nan, np.float32)
+        box = bbox if bbox is not None else self.project_bbox(intrinsics)
+        if box is None:
+            return depth, normals
+        x0, y0, x1, y1 = box
+        v, u = np.mgrid[y0:y1, x0:x1].astype(np.float64)
+        rays = np.stack([(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy,
+                         np.ones_like(u)], axis=-1).reshape(-1, 3)
+        t, n = self.intersect(rays)
+        hit = np.isfinite(t)
+        d = np.where(hit, t, 0.0).reshape(y1 - y0, x1 - x0)
+        depth[y0:y1, x0:x1] = d.astype(np.float32)
+        normals[y0:y1, x0:x1] = n.reshape(y1 - y0, x1 - x0, 3).astype(np.float32)
+        return depth, normals
