@@ -245,15 +245,16 @@ def fit_standing_revolution(
     if blocked[ndimage.binary_dilation(inside) & ~inside].mean() > 0.25:
         notes.append("more than a quarter of the outline touches another object or the image border")
 
-    ring_uv = [*_boundary_midpoints(inside, blocked), x0, y0]
+    offset = np.array([x0, y0], dtype=np.float64)
+    ring_uv = _boundary_midpoints(inside, blocked) + offset
     if len(ring_uv) < 8:
         return NoModel("the mask has no free outline to carve (occluded or cut by the border all round)", "no_model")
     E = orthonormal_pair(up)
     top_h = min(cfg.max_height_m, cam_h - 0.01)
     iv, iu = np.nonzero(inside)
     ov, ou = np.nonzero(~inside & ~blocked)
-    in_uv = [*np.column_stack([iu, iv]).astype(float), x0, y0]
-    out_uv = [*np.column_stack([ou, ov]).astype(float), x0, y0]
+    in_uv = np.column_stack([iu, iv]).astype(float) + offset
+    out_uv = np.column_stack([ou, ov]).astype(float) + offset
 
     inside_free = inside | blocked  # the object may continue behind blocked pixels
 
