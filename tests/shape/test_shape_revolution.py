@@ -191,3 +191,27 @@ def test_bad_inputs_raise_input_error():
     with pytest.raises(InputError):
         ShapeConfig()  # constructing is fine ...
         RevolutionModel(axis=np.zeros(3), foot=np.zeros(3), heights_m=np.array([0, 1.0]), radii_m=np.ones(2))
+
+
+def _returns(depth: np.ndarray, share: float, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    keep = (depth > 0) & (rng.random(depth.shape) < share)
+    return np.where(keep, depth + rng.normal(0, 1e-3, depth.shape), 0).astype(np.float32)
+
+
+def test_open_top_is_chosen_when_the_returns_see_the_inside():
+    # a beaker seen from above: one view cannot tell its rim from the hull's cone, the returns from inside can
+    up, plane, centre = bench_view(55.0, 0.40)
+    beaker = RevolutionModel(axis=up, foot=centre, heights_m=np.array([0.0, 0.08]), radii_m=np.array([0.03, 0.03]),
+                             open_top=True)
+    depth, _ = beaker.render(K)
+    mask = depth > 0
+    fit = fit_standing_revolution(mask, K, plane, depth_m=_returns(depth, 0.3, 1))
+    assert isinstance(fit, RevolutionModel)
+    assert fit.open_top and abs(fit.height_m - 0.08) < 5e-3
+    hull = fit_standing_revolution(mask, K, plane)  # without returns: the closed hull, taller than the beaker
+    assert isinstance(hull, RevolutionModel) and not hull.open_top and hull.height_m > 0.085
+    # a closed can of the same outline: its cap returns keep the model closed
+    can = RevolutionModel(axis=up, foot=centre, heights_m=np.array([0.0, 0.08]), radii_m=np.array([0.03, 0.03]))
+    closed = fit_standing_revolution(can.render(K)[0] > 0, K, plane, depth_m=_returns(can.render(K)[0], 0.3, 2))
+    assert isinstance(closed, RevolutionModel) and not closed.open_top

@@ -397,7 +397,7 @@ def fit_standing_revolution(
     outside_cov = float(c[~is_in].sum()) / max(len(so), 1) * len(ov)
     iou = inter / (len(iv) + outside_cov)
 
-    # ---- the scale along the line of sight from the returns that agree with the model
+    # ---- the scale along the line of sight from the returns that agree with the model, then the top
     scale, n_agree, residual = 1.0, 0, float("nan")
     if cfg.use_depth and depth_m is not None:
         d = np.asarray(depth_m, dtype=np.float32)[y0:y1, x0:x1]
@@ -410,18 +410,28 @@ def fit_standing_revolution(
             rays = np.column_stack([(uu + x0 - intrinsics.cx) / intrinsics.fx,
                                     (vv + y0 - intrinsics.cy) / intrinsics.fy, np.ones(len(uu))])
             t_model, _ = model.intersect(rays)
+            # one step: the front of the agreeing set (iterating would walk the model toward the camera, since
+            # the window around the new model again holds returns in front of it)
             ok = np.isfinite(t_model)
             agree = ok & (np.abs(raw - np.where(ok, t_model, 0)) <= cfg.agree_m)
             n_agree = int(agree.sum())
+            s = 1.0
             if n_agree >= cfg.min_agree:
-                ratio = raw[agree] / t_model[agree]
-                s = float(np.percentile(ratio, cfg.front_percentile))
+                s = float(np.percentile(raw[agree] / t_model[agree], cfg.front_percentile))
+                scale = float(np.clip(s, 1 - cfg.max_scale_change, 1 + cfg.max_scale_change))
+            if n_agree >= cfg.min_agree:
                 if abs(s - 1) > cfg.max_scale_change:
                     notes.append(f"the agreeing returns asked for a {100 * (s - 1):+.1f}% scale; bounded to "
                                  f"±{100 * cfg.max_scale_change:.0f}% (is the vessel standing on something?)")
-                scale = float(np.clip(s, 1 - cfg.max_scale_change, 1 + cfg.max_scale_change))
-                residual = float(np.median(np.abs(raw[agree] - scale * t_model[agree])))
-    if scale != 1.0:
+                t_s = scale * t_model
+                agree = np.isfinite(t_s) & (np.abs(raw - np.where(np.isfinite(t_s), t_s, 0)) <= cfg.agree_m)
+                residual = float(np.median(np.abs(raw[agree] - t_s[agree])))
+            if scale != 1.0:
+                model = model.scaled_about_camera(scale)
+            model, top_note = _choose_top(model, raw, rays, cfg)
+            if top_note:
+                notes.append(top_note)
+    elif scale != 1.0:
         model = model.scaled_about_camera(scale)
     quality: Quality = "good" if iou >= cfg.good_iou else ("fair" if iou >= cfg.fair_iou else "poor")
     model = _with(model, iou=float(iou), n_agree=n_agree, residual_m=residual, quality=quality, notes=tuple(notes))
@@ -429,6 +439,44 @@ def fit_standing_revolution(
         return NoModel(f"a standing solid of revolution explains only {100 * iou:.0f}% of the mask "
                        f"(need {100 * cfg.min_iou:.0f}%)", "poor_fit")
     return model
+
+
+def _choose_top(
+    model: RevolutionModel, raw: np.ndarray, rays: np.ndarray, cfg: ShapeConfig
+) -> tuple[RevolutionModel, str | None]:
+    """Closed hull or open vessel: which top the depth returns support.
+
+    Seen from above, one view cannot tell a vessel's flat rim from the cone of the visual hull standing on it
+    (the cone projects inside the silhouette). An open vessel shows its inside through the rim; a closed one
+    its cap. Each hypothesis — the carved hull, or the profile cut at a rim height near where its final
+    descent starts and left open — is rendered on the sampled returns; the one with the most returns within
+    ``agree_m`` wins, the hull keeping ties (it is the larger solid: the safe obstacle).
+    """
+    h, r = model.heights_m, model.radii_m
+    if len(h) < 6 or r.max() <= 0:
+        return model, None
+    # the top's final descent: the last height where the radius is still most of the body's
+    body = model.body_radius_m
+    high = np.flatnonzero(r >= 0.85 * body)
+    if high.size == 0 or high[-1] >= len(h) - 2:
+        return model, None  # no descent to explain (a straight cut-off top)
+    k0 = int(high[-1])
+
+    def n_agree(m: RevolutionModel) -> int:
+        t, _ = m.intersect(rays)
+        return int((np.isfinite(t) & (np.abs(raw - np.where(np.isfinite(t), t, 0)) <= cfg.agree_m)).sum())
+
+    best, best_n = model, n_agree(model)
+    hull_n = best_n
+    for k in range(max(k0 - 2, 2), min(k0 + 4, len(h) - 1)):
+        cand = _with(model, heights_m=h[: k + 1].copy(), radii_m=r[: k + 1].copy(), open_top=True)
+        n = n_agree(cand)
+        if n > best_n:
+            best, best_n = cand, n
+    if best is model or best_n < max(cfg.min_agree, 1.1 * hull_n):
+        return model, None
+    return best, (f"open top at {best.height_m * 1e3:.0f} mm: {best_n} returns agree with the inside seen through "
+                  f"the rim (closed hull: {hull_n})")
 
 
 def _with(model: RevolutionModel, **kw: Any) -> RevolutionModel:

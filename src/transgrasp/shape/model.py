@@ -70,6 +70,7 @@ class RevolutionModel:
         heights_m: (K,) ascending heights along the axis, first 0.
         radii_m: (K,) non-negative radii at those heights (linear in between).
         pose: ``"standing"`` (axis along the bench normal) or ``"lying"``.
+        open_top: no disk at the top: the inside shows through the rim (thin walls).
         frame: frame of every vector (``"cam"``).
         iou: silhouette of the model vs the mask it was fitted to.
         scale: factor the depth returns applied to the silhouette-and-plane model (about the camera centre).
@@ -84,6 +85,8 @@ class RevolutionModel:
     heights_m: np.ndarray
     radii_m: np.ndarray
     pose: Literal["standing", "lying"] = "standing"
+    open_top: bool = False
+    """An open vessel: no disk closes the top, so rays through the rim see the inside (wall and floor)."""
     frame: str = "cam"
     iou: float = float("nan")
     scale: float = 1.0
@@ -162,6 +165,7 @@ class RevolutionModel:
         return {
             "model": "revolution",
             "pose": self.pose,
+            "open_top": self.open_top,
             "frame": self.frame,
             "axis": self.axis.tolist(),
             "foot_m": self.foot.tolist(),
@@ -203,7 +207,9 @@ class RevolutionModel:
             pts.append(self.foot + h * self.axis + r * u)
             n = u - s * self.axis
             nrm.append(n / np.linalg.norm(n, axis=1, keepdims=True))
-        for h, r, sign in ((h0, self.radii_m[0], -1.0), (h1, self.radii_m[-1], 1.0)):
+        ends = ((h0, self.radii_m[0], -1.0),) if self.open_top else ((h0, self.radii_m[0], -1.0),
+                                                                      (h1, self.radii_m[-1], 1.0))
+        for h, r, sign in ends:
             if r < step_m:
                 continue
             rings = np.arange(step_m, r, step_m)
@@ -252,8 +258,9 @@ class RevolutionModel:
                 tk = t[np.arange(len(rays)), k]
                 better = tk < best
                 best[better], seg[better] = tk[better], k[better]
-            # the end disks
-            for hk, rk, cap in ((h[0], r[0], -2), (h[-1], r[-1], -3)):
+            # the end disks (an open vessel has no top disk)
+            caps = ((h[0], r[0], -2),) if self.open_top else ((h[0], r[0], -2), (h[-1], r[-1], -3))
+            for hk, rk, cap in caps:
                 t = (hk - beta) / alpha
                 rho2 = (g1 * t + d1) ** 2 + (g2 * t + d2) ** 2
                 ok = np.isfinite(t) & (t > 0) & (rho2 <= rk**2)
