@@ -570,8 +570,11 @@ class Pipeline:
                     if liquids is not None and obj.index in liquids:
                         vessel, fill = liquids[obj.index]
                         com = vessel_com(obj.geometry, vessel, fill)
+                    model = obj.model if isinstance(obj.model, RevolutionModel) else None
                     obj.scored = score_grasps(
-                        cands, obj.cloud, obj.geometry, cfg.refine, scene_points=scene_points, table=table, com=com
+                        cands, obj.cloud, obj.geometry, cfg.refine, scene_points=scene_points, table=table, com=com,
+                        contact_observed=None if model is None else model.observed,
+                        model_quality=None if model is None else model.quality,
                     )
                     obj.choice = obj.scored.choose()
         chosen_object = self._pick_target(objects, target, reasons)

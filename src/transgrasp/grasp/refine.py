@@ -23,6 +23,7 @@ scores) are identical either way (tested); components never computed are NaN.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -66,7 +67,7 @@ __all__ = [
 
 COMPONENTS = ("raw", "radial", "angle", "centroid", "anti", "q")
 """Score components in the order of the paper's weights w0..w5."""
-GATES = ("no_contact", "width", "collision", "tilt", "centroid_offset", "q1_zero")
+GATES = ("no_contact", "width", "collision", "tilt", "centroid_offset", "q1_zero", "inferred_contacts")
 """Safety gates, in the order they are reported."""
 
 
@@ -98,7 +99,7 @@ class ScoreWeights:
             raise InputError(f"weights file not found: {path}")
         try:
             data = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise InputError(f"{path}: not valid JSON ({exc})") from exc
         if isinstance(data, dict) and isinstance(data.get("weights"), dict):
             data = data["weights"]
@@ -119,6 +120,9 @@ class GateConfig:
     """Reject grasps that are not force closure (Q1 = 0)."""
     reject_collisions: bool = True
     """Reject grasps whose fingers or palm hit the scene or the table."""
+    inferred_contacts: Literal["never", "low_quality", "always"] = "low_quality"
+    """Refuse grasps whose two contacts both lie on inferred surface (the unseen back of an object model): never,
+    only when the model's fit quality is below 'good' ('low_quality'), or always. Needs ``contact_observed``."""
     approach_path_m: tuple[float, ...] = (0.03, 0.06, 0.10)
     """The collision gate also tests the gripper retreated along its approach by these distances: the
     path from the planner's pre-grasp pose (0.10 m back) must be free too, or the approach pushes a
@@ -312,6 +316,8 @@ def score_grasps(
     scene_points: np.ndarray | None = None,
     table: TablePlane | None = None,
     com: np.ndarray | None = None,
+    contact_observed: Callable[[np.ndarray], np.ndarray] | None = None,
+    model_quality: str | None = None,
 ) -> ScoredGrasps:
     """Score, gate and rank candidates on one object.
 
@@ -326,6 +332,10 @@ def score_grasps(
             "up" is the object axis (the vessel is taken as upright).
         com: (3,) centre of mass (e.g. liquid-aware, :func:`transgrasp.grasp.com.vessel_com`);
             the geometric centroid when None.
+        contact_observed: ``points (M, 3) -> (M,) bool``: whether a contact lies on surface the sensor
+            saw (e.g. :meth:`transgrasp.shape.RevolutionModel.observed`); each candidate's count is in the
+            ``observed_contacts`` component and feeds the ``inferred_contacts`` gate. None: not judged.
+        model_quality: the object model's fit quality (``good``/``fair``/``poor``) for that gate.
 
     Raises:
         InputError: empty or NaN cloud, missing normals, bad com.
@@ -397,8 +407,12 @@ def score_grasps(
                          patch_radius_m=g.contact_patch_radius_m)
     contacts = np.full((n, 2, 3), np.nan)
     contact_normals = np.full((n, 2, 3), np.nan)
-    for key in ("anti", "theta_n_deg", "n_between", "q1"):
+    for key in ("anti", "theta_n_deg", "n_between", "q1", "observed_contacts"):
         comp[key] = nan.copy()
+    gate_inferred = contact_observed is not None and (
+        cfg.gates.inferred_contacts == "always"
+        or (cfg.gates.inferred_contacts == "low_quality" and model_quality != "good")
+    )
     reason = np.full(n, "not_computed", dtype=object)
     wrenches = np.zeros((n, 2 * (cfg.cone_edges + 2), 6))
     done_b = np.zeros(n, dtype=bool)
@@ -414,6 +428,12 @@ def score_grasps(
         anti, theta_n = antipodal_score(con.normals, Ri[:, :, 1], cfg.friction_mu)
         comp["anti"][idx], comp["theta_n_deg"][idx] = anti, np.degrees(theta_n)
         fail["no_contact"][idx] = ~con.valid
+        if contact_observed is not None:
+            pts_c = np.nan_to_num(con.points.reshape(-1, 3))
+            seen = np.asarray(contact_observed(pts_c), dtype=bool).reshape(-1, 2) & con.valid[:, None]
+            comp["observed_contacts"][idx] = seen.sum(axis=1)
+            if gate_inferred:
+                fail["inferred_contacts"][idx] = con.valid & ~seen.any(axis=1)
         if cfg.gates.reject_collisions:
             hit = np.zeros(idx.size, dtype=bool)
             for back_m in (0.0, *cfg.gates.approach_path_m):
@@ -441,7 +461,7 @@ def score_grasps(
         s_q_up = np.where(np.isnan(q[idx]), np.clip(q1_upper_bound(wrenches[idx]) / q_ref, 0.0, 1.0), 0.0)
         upper[idx] = partial_a[idx] + w_anti * anti + max(w_q, 0.0) * s_q_up
         done_b[idx] = True
-        gated = ok_a[idx] & ~fail["no_contact"][idx] & ~fail["collision"][idx]
+        gated = ok_a[idx] & ~fail["no_contact"][idx] & ~fail["collision"][idx] & ~fail["inferred_contacts"][idx]
         ok_b[idx] = gated & np.isnan(q[idx])
         if cfg.gates.reject_q1_zero:
             fail["q1_zero"][idx] = q[idx] == 0.0
@@ -484,7 +504,8 @@ def score_grasps(
     comp["q"] = np.clip(comp["q1"] / q_ref, 0.0, 1.0) if q_ref > 0 else np.zeros(n)
     comp["final"] = partial_a + w_anti * comp["anti"] + w_q * comp["q"]
     comp["upper_bound"] = upper
-    passed = ok_a & done_b & ~fail["no_contact"] & ~fail["collision"] & np.isfinite(comp["q1"]) & ~fail["q1_zero"]
+    passed = (ok_a & done_b & ~fail["no_contact"] & ~fail["collision"] & np.isfinite(comp["q1"]) & ~fail["q1_zero"]
+              & ~fail["inferred_contacts"])
     idx = np.nonzero(passed)[0]
     order = idx[np.lexsort((idx, -comp["final"][idx]))]
     return ScoredGrasps(

@@ -282,6 +282,20 @@ class RevolutionModel:
             normals[hit] = n
         return best, normals
 
+    def observed(self, points: np.ndarray, tol_m: float = 0.003) -> np.ndarray:
+        """(M,) bool: which surface points the camera sees (the ray to each meets the model there first).
+
+        The seen side is what the data constrain — the silhouette at the contour, the agreeing returns on the
+        front; the back is inferred from the symmetry alone.
+        """
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        z = p[:, 2]
+        ok = z > 1e-6
+        rays = np.where(ok[:, None], p / np.where(ok, z, 1.0)[:, None], 0.0)
+        rays[:, 2] = 1.0
+        t, _ = self.intersect(rays)
+        return ok & np.isfinite(t) & (np.abs(t - z) <= tol_m)
+
     def project_bbox(self, intrinsics: CameraIntrinsics, margin_px: int = 2) -> tuple[int, int, int, int] | None:
         """``(x0, y0, x1, y1)`` (exclusive ends) of the model's image, clipped to the image; None if not in view."""
         pts, _ = self.surface(step_m=max(self.max_radius_m / 4, 0.002))
