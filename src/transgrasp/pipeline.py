@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
+from scipy import ndimage
 
 from transgrasp.core.errors import InputError
 from transgrasp.core.frame import RGBDFrame
@@ -340,8 +341,13 @@ class Pipeline:
             depth = np.asarray(given, dtype=np.float32)
             if depth.shape != frame.shape:
                 raise InputError(f"given depth is {depth.shape} but the frame is {frame.shape}")
+        elif self.config.depth == "model" and len(inst) and all(isinstance(o.model, RevolutionModel) for o in objects):
+            depth = raw  # every mask is explained by its model (below): there is nothing left to fill
         else:
             masks = inst.masks if len(inst) else None
+            if self.config.depth == "model" and masks is not None:
+                # only the masks without a model need the fallback
+                masks = masks[[not isinstance(o.model, RevolutionModel) for o in objects]]
             if mode == "classical":
                 from transgrasp.depth.classical import ClassicalCompleter
 
@@ -362,8 +368,18 @@ class Pipeline:
                 box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1)
                 d_model, _ = obj.model.render(frame.intrinsics, bbox=box)
                 sel = mask & (d_model > 0)
-                depth[sel] = d_model[sel]
-                source[sel] = 2
+                if not sel.any():
+                    continue
+                # mask pixels the solid does not reach (a nozzle, a handle, the mask's own slack) take the depth of
+                # the nearest modelled pixel: the object's own surface is a better guess than a fill from returns
+                # that see through it
+                x0, y0, x1, y1 = box
+                crop_sel = sel[y0:y1, x0:x1]
+                _, (iy, ix) = ndimage.distance_transform_edt(~crop_sel, return_indices=True)
+                crop_d = d_model[y0:y1, x0:x1][iy, ix]
+                crop_mask = mask[y0:y1, x0:x1]
+                depth[y0:y1, x0:x1][crop_mask] = crop_d[crop_mask]
+                source[y0:y1, x0:x1][crop_mask] = 2
         source[depth <= 0] = 0
         return depth, source
 

@@ -125,6 +125,13 @@ def write_report(
         cmap = matplotlib.colormaps["turbo"].with_extremes(bad="black")
         im = ax.imshow(shown, cmap=cmap, vmin=vmin, vmax=vmax)
         fig.colorbar(im, ax=ax, fraction=0.035)
+        if col == 2 and result.depth_source_map is not None:
+            # which pixels came from where: the object models' pixels outlined in white, the shares in the title
+            src = result.depth_source_map
+            if (src == 2).any():
+                ax.contour(src == 2, levels=[0.5], colors="white", linewidths=0.8)
+            share = result.to_json().get("depth_source_share") or {}
+            name += "\nin masks: " + ", ".join(f"{k} {100 * v:.0f}%" for k, v in share.items() if v > 0)
         ax.set_title(name)
         ax.axis("off")
 

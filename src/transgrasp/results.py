@@ -38,7 +38,7 @@ def write_outputs(
     keyframes: list[tuple[str, np.ndarray]] | None = None,
     extra: dict[str, Any] | None = None,
 ) -> dict[str, Path]:
-    """Write result.json, grasps.npy, depth_completed.png, instances.png (+ report.png/.html)."""
+    """Write result.json, grasps.npy, depth_completed.png, depth_source.png, instances.png (+ report.png/.html)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     doc = result.to_json(depth_scale=DEPTH_PNG_SCALE)
@@ -61,6 +61,10 @@ def write_outputs(
     write_depth_png(files["depth_completed"], depth.astype(np.float32), depth_scale=DEPTH_PNG_SCALE)
     with atomic_path(files["instances"], suffix=".png") as tmp:
         cv2().imwrite(str(tmp), result.instances.id_image())
+    if result.depth_source_map is not None:
+        files["depth_source"] = out / "depth_source.png"
+        with atomic_path(files["depth_source"], suffix=".png") as tmp:
+            cv2().imwrite(str(tmp), result.depth_source_map.astype(np.uint8))
     if report:
         from transgrasp.report import write_report, write_report_html
 
