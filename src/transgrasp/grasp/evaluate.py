@@ -21,7 +21,7 @@ from transgrasp.core.transform import RigidTransform
 from transgrasp.evaluation.grasp_quality import approach_error, compare_top1, height_offset, ideal_mode
 from transgrasp.geometry import fit_object_frame
 from transgrasp.grasp.gripper import TablePlane
-from transgrasp.grasp.object import grasp_object, object_cloud, scene_cloud
+from transgrasp.grasp.object import object_cloud
 from transgrasp.grasp.refine import RefineConfig, Refusal
 from transgrasp.grasp.sampler import SamplerConfig
 
@@ -79,20 +79,31 @@ def evaluate_grasp_quality(
     test: str = "wilcoxon",
     limit: int = 0,
     progress: Callable[[Iterable[int]], Iterable[int]] | None = None,
+    object_model: Literal["revolution", "off"] = "revolution",
 ) -> dict[str, Any]:
     """Table III over a dataset: ``{"raw": {...}, "refined": {...}, "p_angle", "p_offset", ...}``.
 
+    Every sample goes through the user's :class:`~transgrasp.pipeline.Pipeline` (ground-truth masks of every
+    instance, the chosen depth, the bench's true plane), so the table measures the path users run: one-view
+    object models where they fit, the per-pixel cloud otherwise.
+
     Args:
         dataset: a :mod:`transgrasp.datasets` reader (``__len__``, ``__getitem__`` -> Sample).
-        depth: which depth the grasp stage sees.
+        depth: which depth the grasp stage sees; the sensor's frame holds the raw depth (``gt``: the true depth,
+            the upper bound) — it is what the object models take their evidence from.
         completer: ``completer(rgb, depth_raw_m, edge_map, masks) -> depth_m`` for ``depth="completed"``.
         limit: at most this many samples (0 = all).
         progress: wraps the sample index iterable (e.g. a rich progress bar).
+        object_model: 'revolution' (the pipeline's default) or 'off' (the per-pixel cloud only: the ablation).
 
     Only transparent (vessel) instances are evaluated; distractors are scene. An object
     whose refinement refuses is counted in ``n_refused`` and left out of the paired
     statistics (it has no refined top-1); objects without enough depth are ``n_skipped``.
     """
+    from transgrasp.core.frame import RGBDFrame
+    from transgrasp.datasets import instances_from_masks
+    from transgrasp.pipeline import Pipeline, PipelineConfig
+
     if depth not in ("gt", "raw", "completed"):
         raise InputError(f"depth must be gt, raw or completed, got {depth!r}")
     if depth == "completed" and completer is None:
@@ -100,6 +111,10 @@ def evaluate_grasp_quality(
     n = len(dataset) if limit <= 0 else min(limit, len(dataset))
     if n == 0:
         raise InputError("the dataset is empty")
+    pipe = Pipeline(PipelineConfig(
+        segmentation="given", depth="given", object_model=object_model, normals="knn", plan=False,
+        sampler=sampler or PipelineConfig().sampler, refine=refine or RefineConfig(),
+    ))
     rows: list[dict[str, Any]] = []
     skipped: dict[str, int] = {}
     refused: dict[str, int] = {}
@@ -111,6 +126,7 @@ def evaluate_grasp_quality(
         intr = sample.intrinsics
         if intr is None:
             raise InputError(f"sample {sample.sample_id} has no intrinsics; the grasp evaluation needs them")
+        sensor = sample.depth_gt_m if depth == "gt" else sample.depth_raw_m
         if depth == "gt":
             d = sample.depth_gt_m
         elif depth == "raw":
@@ -118,20 +134,19 @@ def evaluate_grasp_quality(
         else:
             assert completer is not None
             d = completer(sample.rgb, sample.depth_raw_m, None, sample.masks)
-        if d is None:
+        if d is None or sensor is None:
             raise InputError(f"sample {sample.sample_id} has no {depth} depth")
         gts, table = ground_truth_objects(sample.meta)
-        scene = scene_cloud(d, intr)
+        frame = RGBDFrame(np.asarray(sample.rgb), np.asarray(sensor, np.float32), intr, nonfinite="zero")
+        res = pipe(frame, instances=instances_from_masks(np.asarray(sample.masks, bool)),
+                   depth_m=np.asarray(d, np.float32), table=table)
         for k in range(len(sample.object_ids)):
             if not bool(sample.transparent[k]):
                 continue
             oid = int(sample.object_ids[k])
-            try:
-                cloud = object_cloud(d, intr, sample.masks[k])
-                result = grasp_object(cloud, object_id=oid, scene_points=scene, table=table, sampler=sampler,
-                                      refine=refine)
-            except TransGraspError as exc:
-                key = str(exc).split(";")[0][:80]
+            obj = res.objects[k]
+            if obj.scored is None:
+                key = (obj.skipped or "no object frame").split(";")[0][:80]
                 skipped[key] = skipped.get(key, 0) + 1
                 continue
             gt = gts.get(oid)
@@ -148,16 +163,19 @@ def evaluate_grasp_quality(
                 up = ref_geo.axis if table is None else table.normal
                 gt = GroundTruthObject(oid, ref_geo.centroid, ref_geo.axis, up,
                                        ideal_mode(ref_geo.axis, up) == "side", "gt_depth_fit")
-            if result.raw_top1 is None:
+            cands = obj.scored.grasps
+            if len(cands) == 0:
                 skipped["no candidates"] = skipped.get("no candidates", 0) + 1
                 continue
+            raw_top1 = cands[int(np.argmax(cands.scores))]
             mode = "side" if gt.upright else "top"
             row: dict[str, Any] = {"sample_id": sample.sample_id, "object_id": oid, "ideal": mode,
-                                   "gt_source": gt.source}
-            for name, g in (("raw", result.raw_top1), ("refined", result.choice)):
-                if isinstance(g, Refusal):
+                                   "gt_source": gt.source,
+                                   "geometry": obj.geometry.axis_method if obj.geometry is not None else None}
+            for name, g in (("raw", raw_top1), ("refined", obj.choice)):
+                if isinstance(g, Refusal) or g is None:
                     row[name] = None
-                    for reason, count in g.reasons.items():
+                    for reason, count in (g.reasons.items() if isinstance(g, Refusal) else ()):
                         refused[reason] = refused.get(reason, 0) + count
                     continue
                 row[name] = {
@@ -175,8 +193,10 @@ def evaluate_grasp_quality(
                        col("refined", "offset_mm"), test)
     out.update({
         "depth": depth,
+        "object_model": object_model,
         "n_samples": n,
         "n_objects": len(rows),
+        "n_model_frames": sum(1 for r in rows if r.get("geometry") == "model"),
         "n_refused": sum(1 for r in rows if r["refined"] is None),
         "refusal_reasons": refused,
         "n_skipped": int(sum(skipped.values())),

@@ -72,6 +72,8 @@ class CampaignConfig:
     """Seeds tried per requested trial when a scene has no stable upright vessel to pick (scene rejected)."""
     completion_weights: str | None = None
     """Depth-completion weights for ``--depth completed`` (None = the shipped model)."""
+    object_model: str = "revolution"
+    """The pipeline's one-view object models: 'revolution' (its default) or 'off' (the per-pixel cloud only)."""
 
 
 @dataclass
@@ -245,16 +247,21 @@ def _prepare(
     need; otherwise the refiner computes the expensive terms only where its ranking needs them.
     """
     from transgrasp.core.frame import RGBDFrame
-    from transgrasp.core.instances import Instances
     from transgrasp.grasp import RefineConfig, SamplerConfig, TablePlane
     from transgrasp.pipeline import Pipeline, PipelineConfig
 
     ids = np.asarray(sample.instance_ids)
     glass = np.stack([ids == o.object_id for o in scene.objects if o.transparent]) if depth == "completed" else None
     d = depth_for(sample, depth, cfg, glass)
-    mask = ids == target
+    # every object's true mask goes in (the others occlude the target and are obstacles); only the target is graded
+    present = [o.object_id for o in scene.objects if (ids == o.object_id).any()]
+    if target not in present:
+        return None, f"object {target} is not visible in the frame"
+    masks = np.stack([ids == oid for oid in present])
+    k = present.index(target)
+    mask = masks[k]
     n = int((mask & (d > 0)).sum())
-    if n < cfg.min_cloud_points:
+    if cfg.object_model == "off" and n < cfg.min_cloud_points:
         return None, f"only {n} valid {depth} depth points on object {target} (< {cfg.min_cloud_points})"
     T_wc = scene.T_world_cam
     T_base_cam = RigidTransform(T_wc.rotation, T_wc.translation, "cam", "base")
@@ -262,6 +269,7 @@ def _prepare(
         PipelineConfig(
             segmentation="given",
             depth="given",
+            object_model=cfg.object_model,
             normals="knn",
             min_object_points=cfg.min_cloud_points,
             max_scene_points=cfg.max_scene_points,
@@ -271,11 +279,14 @@ def _prepare(
             seed=int(seed),
         )
     )
-    frame = RGBDFrame(np.asarray(sample.rgb), d, scene.intrinsics)
-    inst = Instances(
-        np.zeros((1, 4)), np.ones(1, np.int64), np.ones(1, np.float32), mask[None], np.zeros(mask.shape, np.float32)
-    )
-    res = pipe(frame, instances=inst, depth_m=d, table=TablePlane.from_base_height(0.0, T_base_cam))
+    # the sensor's frame: its raw depth is the object models' evidence (the true depth for the gt ablation)
+    sensor = np.asarray(sample.depth_gt_m if depth == "gt" else sample.depth_raw_m, dtype=np.float32)
+    frame = RGBDFrame(np.asarray(sample.rgb), sensor, scene.intrinsics, nonfinite="zero")
+    from transgrasp.datasets import instances_from_masks
+
+    res = pipe(frame, instances=instances_from_masks(masks), depth_m=d, target=k,
+               table=TablePlane.from_base_height(0.0, T_base_cam))
+    obj = res.objects[k]
     obj = res.objects[0]
     if obj.skipped:
         return None, f"object {target}: {obj.skipped}"

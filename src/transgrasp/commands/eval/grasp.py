@@ -30,6 +30,8 @@ def register(sub: Any) -> None:
     p.add_argument("--test", choices=["wilcoxon", "ttest"], default="wilcoxon", help="paired test")
     p.add_argument("--kind", default=None, help="dataset layout if auto-detection fails")
     p.add_argument("--limit", type=int, default=0, help="evaluate at most N samples (0 = all)")
+    p.add_argument("--no-model", action="store_true",
+                   help="plan on the per-pixel cloud only, without one-view object models (the ablation)")
     p.set_defaults(func=run)
 
 
@@ -44,12 +46,16 @@ def run(args: argparse.Namespace) -> int:
     from rich.progress import track
     from rich.table import Table
 
-    from transgrasp.core.io import atomic_save_json
+    from transgrasp.core.errors import InputError
+    from transgrasp.core.io import atomic_save_json, check_output_path
     from transgrasp.datasets import open_dataset
     from transgrasp.grasp.config import load_grasp_config
     from transgrasp.grasp.evaluate import evaluate_grasp_quality
     from transgrasp.grasp.refine import ScoreWeights
 
+    check_output_path(args.out)
+    if args.limit < 0:
+        raise InputError(f"--limit must be >= 0 (0 = all), got {args.limit}")
     cfg = load_grasp_config(args.config)
     if args.weights is not None:
         cfg.refine.weights = ScoreWeights.from_json(args.weights)
@@ -58,9 +64,11 @@ def run(args: argparse.Namespace) -> int:
     result = evaluate_grasp_quality(
         ds, depth=args.depth, completer=completer, sampler=cfg.sampler, refine=cfg.refine, test=args.test,
         limit=args.limit, progress=lambda it: track(list(it), description="grasp eval"),
+        object_model="off" if args.no_model else "revolution",
     )
     atomic_save_json(args.out, result)
-    table = Table(title=f"Top-1 grasp quality ({args.depth} depth, {result['n_objects']} vessels, "
+    table = Table(title=f"Top-1 grasp quality ({args.depth} depth, {'no models' if args.no_model else 'models'}, "
+                        f"{result['n_objects']} vessels, "
                         f"{result['n_refused']} refused, {result['n_skipped']} skipped)")
     for col in ("Strategy", "Score basis", "Angle err (deg)", "Offset (mm)", "n"):
         table.add_column(col)
