@@ -349,8 +349,9 @@ def fit_standing_revolution(
         return float(r[low_band].max()) - r_foot if low_band.any() else 0.0
 
     r_foot, s_side = r_guess, 0.0
-    for _ in range(3):
-        s_side = best_side(r_foot, s_side, max(r_foot, 0.01))
+    for it in range(3):
+        # the first search brackets the whole width; later ones refine around it (the foot moved only a little)
+        s_side = best_side(r_foot, s_side, max(r_foot, 0.01) if it == 0 else 0.004)
         # secant steps on the foot-circle condition along the line of sight
         r_a, g_a = r_foot, foot_gap(r_foot, s_side)
         r_b = r_a + g_a if abs(g_a) > 1e-6 else r_a + 1e-3
@@ -364,12 +365,13 @@ def fit_standing_revolution(
         r_foot = r_b
     f = foot_at(r_foot, s_side)
     heights = stage.heights
-    full = _Stage(cfg.height_step_m, heights[-1] + cfg.height_step_m / 2, len(ring_uv), cfg.coverage_samples)
-    carve, covered = full.carve, full.covered
-    heights = full.heights
-    si = np.arange(full.n_in)
-    so = np.arange(full.n_out)
-    is_in = np.arange(full.n_in + full.n_out) < full.n_in
+    if len(ring_uv) > 800:  # the final profile from the whole outline (the search used a subset of it)
+        stage.ring = _Crossings(ring_uv, intrinsics, up, cam_h, E, stage.heights)
+    carve, covered = stage.carve, stage.covered
+    heights = stage.heights
+    si = np.arange(stage.n_in)
+    so = np.arange(stage.n_out)
+    is_in = np.arange(stage.n_in + stage.n_out) < stage.n_in
 
     # ---- the profile at the foot found, trimmed at the top, lightly smoothed
     r = carve(f)
@@ -403,7 +405,7 @@ def fit_standing_revolution(
         d = np.asarray(depth_m, dtype=np.float32)[y0:y1, x0:x1]
         sel = inside & (d > 0) & np.isfinite(d)
         vv, uu = np.nonzero(sel)
-        pick = _sample_rows(len(vv), 4000, 3)
+        pick = _sample_rows(len(vv), 2000, 3)
         vv, uu = vv[pick], uu[pick]
         if len(vv):
             raw = d[vv, uu].astype(np.float64)
@@ -462,17 +464,19 @@ def _choose_top(
         return model, None  # no descent to explain (a straight cut-off top)
     k0 = int(high[-1])
 
-    def n_agree(m: RevolutionModel) -> int:
-        t, _ = m.intersect(rays)
+    seg_t, t_bottom, t_top = model.segment_hits(rays)  # one ray cast for every hypothesis
+
+    def n_agree(t: np.ndarray) -> int:
         return int((np.isfinite(t) & (np.abs(raw - np.where(np.isfinite(t), t, 0)) <= cfg.agree_m)).sum())
 
-    best, best_n = model, n_agree(model)
-    hull_n = best_n
+    hull_n = n_agree(np.minimum(np.minimum(seg_t.min(axis=1), t_bottom), t_top))
+    best, best_n = model, hull_n
     for k in range(max(k0 - 2, 2), min(k0 + 4, len(h) - 1)):
-        cand = _with(model, heights_m=h[: k + 1].copy(), radii_m=r[: k + 1].copy(), open_top=True)
-        n = n_agree(cand)
+        # open at height h[k]: the frusta below it and the bottom disk, no top disk
+        n = n_agree(np.minimum(seg_t[:, :k].min(axis=1), t_bottom))
         if n > best_n:
-            best, best_n = cand, n
+            best = _with(model, heights_m=h[: k + 1].copy(), radii_m=r[: k + 1].copy(), open_top=True)
+            best_n = n
     if best is model or best_n < max(cfg.min_agree, 1.1 * hull_n):
         return model, None
     return best, (f"open top at {best.height_m * 1e3:.0f} mm: {best_n} returns agree with the inside seen through "

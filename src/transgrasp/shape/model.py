@@ -229,13 +229,13 @@ class RevolutionModel:
         d1, d2 = -float(E[0] @ self.foot), -float(E[1] @ self.foot)
         return alpha, beta, g1, g2, d1, d2, E
 
-    def intersect(self, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Nearest hit of rays ``t · rays[i]`` (rays with z = 1, so ``t`` is planar depth).
+    def segment_hits(self, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Where rays ``t · rays[i]`` (z = 1) first meet each frustum and each end disk.
 
-        Returns ``(t (N,), normals (N, 3))``: ``t = inf`` and NaN normals where a ray misses.
+        Returns ``(t_segments (N, K-1), t_bottom (N,), t_top (N,))``, ``inf`` where a ray misses that piece.
         """
         rays = np.asarray(rays, dtype=np.float64).reshape(-1, 3)
-        alpha, beta, g1, g2, d1, d2, E = self._ray_coeffs(rays)
+        alpha, beta, g1, g2, d1, d2, _ = self._ray_coeffs(rays)
         h, r = self.heights_m, self.radii_m
         s = np.diff(r) / np.diff(h)  # (K-1,) slope of each frustum
         A = alpha[:, None] * s[None, :]  # r(h(t)) = A t + B
@@ -243,43 +243,56 @@ class RevolutionModel:
         c2 = (g1**2 + g2**2)[:, None] - A**2
         c1 = 2 * ((g1 * d1 + g2 * d2)[:, None] - A * B)
         c0 = (d1**2 + d2**2) - B**2
-        best = np.full(len(rays), np.inf)
-        seg = np.full(len(rays), -1)
+        seg = np.full(c2.shape, np.inf)
         with np.errstate(invalid="ignore", divide="ignore"):
             disc = c1**2 - 4 * c2 * c0
             sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
             lin = np.abs(c2) < 1e-12
-            for sign in (-1.0, 1.0):
+            for sign in (1.0, -1.0):  # the far root first, so the near one overwrites it where both are valid
                 t = np.where(lin, -c0 / c1, (-c1 + sign * sq) / (2 * c2))
                 hh = alpha[:, None] * t + beta
                 ok = (t > 0) & (hh >= h[None, :-1] - 1e-9) & (hh <= h[None, 1:] + 1e-9) & (A * t + B >= -1e-9)
-                t = np.where(ok, t, np.inf)
-                k = np.argmin(t, axis=1)
-                tk = t[np.arange(len(rays)), k]
-                better = tk < best
-                best[better], seg[better] = tk[better], k[better]
-            # the end disks (an open vessel has no top disk)
-            caps = ((h[0], r[0], -2),) if self.open_top else ((h[0], r[0], -2), (h[-1], r[-1], -3))
-            for hk, rk, cap in caps:
+                seg = np.where(ok & (t < seg), t, seg)
+            caps = []
+            for hk, rk in ((h[0], r[0]), (h[-1], r[-1])):
                 t = (hk - beta) / alpha
                 rho2 = (g1 * t + d1) ** 2 + (g2 * t + d2) ** 2
-                ok = np.isfinite(t) & (t > 0) & (rho2 <= rk**2)
-                better = ok & (t < best)
-                best[better], seg[better] = t[better], cap
-        normals = np.full((len(rays), 3), np.nan)
+                caps.append(np.where(np.isfinite(t) & (t > 0) & (rho2 <= rk**2), t, np.inf))
+        return seg, caps[0], caps[1]
+
+    def intersect(self, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest hit of rays ``t · rays[i]`` (rays with z = 1, so ``t`` is planar depth).
+
+        Returns ``(t (N,), normals (N, 3))``: ``t = inf`` and NaN normals where a ray misses.
+        """
+        rays = np.asarray(rays, dtype=np.float64).reshape(-1, 3)
+        seg_t, t_bottom, t_top = self.segment_hits(rays)
+        if self.open_top:
+            t_top = np.full_like(t_top, np.inf)
+        n = len(rays)
+        k = np.argmin(seg_t, axis=1) if seg_t.shape[1] else np.zeros(n, int)
+        best = seg_t[np.arange(n), k] if seg_t.shape[1] else np.full(n, np.inf)
+        seg = np.where(np.isfinite(best), k, -1)
+        for t_cap, code in ((t_bottom, -2), (t_top, -3)):
+            better = t_cap < best
+            best = np.where(better, t_cap, best)
+            seg = np.where(better, code, seg)
+        _, _, g1, g2, d1, d2, E = self._ray_coeffs(rays)
+        s = np.diff(self.radii_m) / np.diff(self.heights_m)
+        normals = np.full((n, 3), np.nan)
         hit = np.isfinite(best)
         if hit.any():
             t = best[hit]
             x = g1[hit] * t + d1
             y = g2[hit] * t + d2
             rho = np.maximum(np.hypot(x, y), 1e-12)
-            k = seg[hit]
-            sk = np.where(k >= 0, s[np.clip(k, 0, len(s) - 1)], 0.0)
-            n = (x / rho)[:, None] * E[0] + (y / rho)[:, None] * E[1] - sk[:, None] * self.axis
-            n /= np.linalg.norm(n, axis=1, keepdims=True)
-            n[k == -2] = -self.axis
-            n[k == -3] = self.axis
-            normals[hit] = n
+            kk = seg[hit]
+            sk = np.where(kk >= 0, s[np.clip(kk, 0, len(s) - 1)], 0.0)
+            nn = (x / rho)[:, None] * E[0] + (y / rho)[:, None] * E[1] - sk[:, None] * self.axis
+            nn /= np.linalg.norm(nn, axis=1, keepdims=True)
+            nn[kk == -2] = -self.axis
+            nn[kk == -3] = self.axis
+            normals[hit] = nn
         return best, normals
 
     def observed(self, points: np.ndarray, tol_m: float = 0.003) -> np.ndarray:
