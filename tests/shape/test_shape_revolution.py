@@ -11,6 +11,7 @@ from transgrasp.grasp.gripper import TablePlane
 from transgrasp.shape import NoModel, RevolutionModel, ShapeConfig, fit_standing_revolution
 
 K = CameraIntrinsics(fx=600.0, fy=600.0, cx=319.5, cy=239.5, width=640, height=480)
+K_D435 = CameraIntrinsics(fx=906.3, fy=905.1, cx=625.7, cy=355.5, width=1280, height=720)  # the product's sensor
 
 
 def bench_view(pitch_deg: float, cam_height_m: float, roll_deg: float = 0.0):
@@ -77,8 +78,8 @@ def test_fit_recovers_known_solid_within_1mm(name, heights, radii, pitch):
     side = np.cross(up, [0, 0, 1.0])
     foot = centre + 0.04 * side / np.linalg.norm(side)
     true = standing(up, foot, heights, radii)
-    mask = true.render(K)[0] > 0
-    fit = fit_standing_revolution(mask, K, plane)
+    mask = true.render(K_D435)[0] > 0
+    fit = fit_standing_revolution(mask, K_D435, plane)
     assert isinstance(fit, RevolutionModel), fit
     assert np.degrees(np.arccos(np.clip(fit.axis @ up, -1, 1))) < 1.0
     assert np.linalg.norm(fit.foot - foot) < 1e-3

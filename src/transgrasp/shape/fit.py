@@ -131,16 +131,17 @@ class _Crossings:
                  E: np.ndarray, heights: np.ndarray):
         rays = np.column_stack([(uv[:, 0] - K.cx) / K.fx, (uv[:, 1] - K.cy) / K.fy, np.ones(len(uv))])
         alpha = rays @ up  # height change per metre of depth (< 0: the ray goes down)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (heights[None, :] - cam_height_m) / alpha[:, None]  # (R, K) planar depth at each height
-        t = np.where((alpha[:, None] < -1e-9) & (t > 0), t, np.inf)
-        ed = rays @ E.T  # (R, 2)
-        finite = np.isfinite(t)
-        tt = np.where(finite, t, 0.0)
+        down = alpha < -1e-9
+        inv = np.where(down, 1.0 / np.where(down, alpha, -1.0), 0.0)
+        # heights lie below the camera, so a descending ray reaches each at t > 0
+        t = (np.asarray(heights, np.float32)[None, :] - np.float32(cam_height_m)) * inv.astype(np.float32)[:, None]
+        ed = (rays @ E.T).astype(np.float32)  # (R, 2)
         # two contiguous float32 planes: the distance tests below are the fit's inner loop
-        self.xa = np.where(finite, tt * ed[:, :1], 1e3).astype(np.float32)  # (R, K)
-        self.xb = np.where(finite, tt * ed[:, 1:], 1e3).astype(np.float32)
-        self.t = t
+        self.xa = t * ed[:, :1]  # (R, K)
+        self.xb = t * ed[:, 1:]
+        self.xa[~down] = 1e3
+        self.xb[~down] = 1e3
+        self.t = np.where(down[:, None], t, np.inf)
 
     def dist2(self, f: np.ndarray) -> np.ndarray:
         """(R, K) squared horizontal distance of each crossing from the axis at plane point ``f``."""
@@ -322,8 +323,8 @@ def fit_standing_revolution(
     r_c = coarse.carve(foot_at(r_guess, 0.0))
     tall = np.flatnonzero(r_c >= cfg.min_radius_m)
     top_fine = min(top_h, (float(coarse.heights[tall[-1]]) if tall.size else 0.0) + 6 * cfg.height_step_m)
-    stage = _Stage(cfg.height_step_m, max(top_fine, 4 * cfg.height_step_m), min(len(ring_uv), 800),
-                   cfg.coverage_samples // 2)
+    stage = _Stage(cfg.height_step_m, max(top_fine, 4 * cfg.height_step_m), min(len(ring_uv), 600),
+                   cfg.coverage_samples // 3)
     low_band = (stage.heights > 0) & (stage.heights <= cfg.foot_band_m)
 
     def best_side(r_foot: float, s0: float, half: float) -> float:
@@ -365,7 +366,7 @@ def fit_standing_revolution(
         r_foot = r_b
     f = foot_at(r_foot, s_side)
     heights = stage.heights
-    if len(ring_uv) > 800:  # the final profile from the whole outline (the search used a subset of it)
+    if len(ring_uv) > 600:  # the final profile from the whole outline (the search used a subset of it)
         stage.ring = _Crossings(ring_uv, intrinsics, up, cam_h, E, stage.heights)
     carve, covered = stage.carve, stage.covered
     heights = stage.heights
