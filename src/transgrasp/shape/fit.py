@@ -183,29 +183,49 @@ def _sample_rows(n: int, k: int, rng_seed: int = 0) -> np.ndarray:
     return np.sort(np.random.default_rng(rng_seed).choice(n, size=k, replace=False))
 
 
-def fit_standing_revolution(
+@dataclass
+class Silhouette:
+    """A mask prepared for carving: its crop, the blocked zone, the outline midpoints and sampled pixels."""
+
+    inside: np.ndarray
+    blocked: np.ndarray
+    x0: int
+    y0: int
+    x1: int
+    y1: int
+    ring_uv: np.ndarray
+    in_uv: np.ndarray
+    out_uv: np.ndarray
+    up: np.ndarray
+    cam_h: float
+    E: np.ndarray
+    notes: list[str]
+    width_px: float
+
+    def centre_inside(self, p: np.ndarray, K: CameraIntrinsics) -> np.ndarray:
+        """(N,) whether points ``p`` (N, 3) project into the mask, a blocked pixel or past the image border."""
+        z = p[:, 2]
+        ok = z > 1e-3
+        u = np.rint(K.fx * p[:, 0] / np.where(ok, z, 1) + K.cx).astype(int) - self.x0
+        v = np.rint(K.fy * p[:, 1] / np.where(ok, z, 1) + K.cy).astype(int) - self.y0
+        ok &= (u >= 0) & (u < self.inside.shape[1]) & (v >= 0) & (v < self.inside.shape[0])
+        res = np.zeros(len(p), bool)
+        res[ok] = (self.inside | self.blocked)[v[ok], u[ok]]
+        out = ~ok & (z > 1e-3)  # outside the crop: only the image border can hide the object
+        uu, vv = u[out] + self.x0, v[out] + self.y0
+        res[out] = (uu < 0) | (uu >= K.width) | (vv < 0) | (vv >= K.height)
+        return res
+
+
+def prepare_silhouette(
     mask: np.ndarray,
     intrinsics: CameraIntrinsics,
     plane: PlaneLike,
-    *,
-    depth_m: np.ndarray | None = None,
-    occluders: np.ndarray | None = None,
-    cfg: ShapeConfig | None = None,
-) -> RevolutionModel | NoModel:
-    """The standing solid of revolution that explains ``mask`` on ``plane`` (see the module docstring).
-
-    Args:
-        mask: (H, W) bool modal mask of one object.
-        intrinsics: the image's intrinsics.
-        plane: the support plane in the camera frame (normal up, toward the camera side).
-        depth_m: optional (H, W) float32 raw depth (0 = missing) whose agreeing returns set the scale.
-        occluders: optional (H, W) bool: pixels of other objects (the mask may continue behind them).
-        cfg: settings.
-
-    Returns:
-        :class:`RevolutionModel` (camera frame), or :class:`NoModel` with the reason.
-    """
-    cfg = cfg or ShapeConfig()
+    depth_m: np.ndarray | None,
+    occluders: np.ndarray | None,
+    cfg: ShapeConfig,
+) -> Silhouette | NoModel:
+    """Check the inputs and prepare ``mask`` for carving (shared by the standing and the lying fits)."""
     H, W = intrinsics.height, intrinsics.width
     mask = np.asarray(mask)
     if mask.shape != (H, W) or mask.dtype != bool:
@@ -251,29 +271,51 @@ def fit_standing_revolution(
     if len(ring_uv) < 8:
         return NoModel("the mask has no free outline to carve (occluded or cut by the border all round)", "no_model")
     E = orthonormal_pair(up)
-    top_h = min(cfg.max_height_m, cam_h - 0.01)
     iv, iu = np.nonzero(inside)
     ov, ou = np.nonzero(~inside & ~blocked)
     in_uv = np.column_stack([iu, iv]).astype(float) + offset
     out_uv = np.column_stack([ou, ov]).astype(float) + offset
 
-    inside_free = inside | blocked  # the object may continue behind blocked pixels
+    return Silhouette(inside=inside, blocked=blocked, x0=x0, y0=y0, x1=x1, y1=y1, ring_uv=ring_uv, in_uv=in_uv,
+                      out_uv=out_uv, up=up, cam_h=cam_h, E=E, notes=notes, width_px=float(np.ptp(iu)) + 1)
+
+
+def fit_standing_revolution(
+    mask: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    plane: PlaneLike,
+    *,
+    depth_m: np.ndarray | None = None,
+    occluders: np.ndarray | None = None,
+    cfg: ShapeConfig | None = None,
+) -> RevolutionModel | NoModel:
+    """The standing solid of revolution that explains ``mask`` on ``plane`` (see the module docstring).
+
+    Args:
+        mask: (H, W) bool modal mask of one object.
+        intrinsics: the image's intrinsics.
+        plane: the support plane in the camera frame (normal up, toward the camera side).
+        depth_m: optional (H, W) float32 raw depth (0 = missing) whose agreeing returns set the scale.
+        occluders: optional (H, W) bool: pixels of other objects (the mask may continue behind them).
+        cfg: settings.
+
+    Returns:
+        :class:`RevolutionModel` (camera frame), or :class:`NoModel` with the reason.
+    """
+    cfg = cfg or ShapeConfig()
+    sil = prepare_silhouette(mask, intrinsics, plane, depth_m, occluders, cfg)
+    if isinstance(sil, NoModel):
+        return sil
+    inside, blocked = sil.inside, sil.blocked
+    ring_uv, in_uv, out_uv, up, cam_h, E, notes = (sil.ring_uv, sil.in_uv, sil.out_uv, sil.up, sil.cam_h, sil.E,
+                                                    sil.notes)
+    top_h = min(cfg.max_height_m, cam_h - 0.01)
+    iv, iu = np.nonzero(inside)
+    ov, _ = np.nonzero(~inside & ~blocked)
 
     def centre_inside(f: np.ndarray, hs: np.ndarray) -> np.ndarray:
         """(K,) whether the axis point at each height projects into the mask (or a blocked pixel)."""
-        p = (-cam_h * up + E.T @ f)[None, :] + hs[:, None] * up[None, :]
-        z = p[:, 2]
-        ok = z > 1e-3
-        u = np.rint(intrinsics.fx * p[:, 0] / np.where(ok, z, 1) + intrinsics.cx).astype(int) - x0
-        v = np.rint(intrinsics.fy * p[:, 1] / np.where(ok, z, 1) + intrinsics.cy).astype(int) - y0
-        ok &= (u >= 0) & (u < inside.shape[1]) & (v >= 0) & (v < inside.shape[0])
-        res = np.zeros(len(hs), bool)
-        res[ok] = inside_free[v[ok], u[ok]]
-        # outside the crop: only the image border can hide the object
-        out = ~ok & (z > 1e-3)
-        uu, vv = u[out] + x0, v[out] + y0
-        res[out] = (uu < 0) | (uu >= W) | (vv < 0) | (vv >= H)
-        return res
+        return sil.centre_inside((-cam_h * up + E.T @ f)[None, :] + hs[:, None] * up[None, :], intrinsics)
 
     class _Stage:
         """Crossings of the outline and of sampled pixels at one height spacing (coarse search, fine profile)."""
@@ -401,47 +443,55 @@ def fit_standing_revolution(
     iou = inter / (len(iv) + outside_cov)
 
     # ---- the scale along the line of sight from the returns that agree with the model, then the top
-    scale, n_agree, residual = 1.0, 0, float("nan")
-    if cfg.use_depth and depth_m is not None:
-        d = np.asarray(depth_m, dtype=np.float32)[y0:y1, x0:x1]
-        sel = inside & (d > 0) & np.isfinite(d)
-        vv, uu = np.nonzero(sel)
-        pick = _sample_rows(len(vv), 2000, 3)
-        vv, uu = vv[pick], uu[pick]
-        if len(vv):
-            raw = d[vv, uu].astype(np.float64)
-            rays = np.column_stack([(uu + x0 - intrinsics.cx) / intrinsics.fx,
-                                    (vv + y0 - intrinsics.cy) / intrinsics.fy, np.ones(len(uu))])
-            t_model, _ = model.intersect(rays)
-            # one step: the front of the agreeing set (iterating would walk the model toward the camera, since
-            # the window around the new model again holds returns in front of it)
-            ok = np.isfinite(t_model)
-            agree = ok & (np.abs(raw - np.where(ok, t_model, 0)) <= cfg.agree_m)
-            n_agree = int(agree.sum())
-            s = 1.0
-            if n_agree >= cfg.min_agree:
-                s = float(np.percentile(raw[agree] / t_model[agree], cfg.front_percentile))
-                scale = float(np.clip(s, 1 - cfg.max_scale_change, 1 + cfg.max_scale_change))
-            if n_agree >= cfg.min_agree:
-                if abs(s - 1) > cfg.max_scale_change:
-                    notes.append(f"the agreeing returns asked for a {100 * (s - 1):+.1f}% scale; bounded to "
-                                 f"±{100 * cfg.max_scale_change:.0f}% (is the vessel standing on something?)")
-                t_s = scale * t_model
-                agree = np.isfinite(t_s) & (np.abs(raw - np.where(np.isfinite(t_s), t_s, 0)) <= cfg.agree_m)
-                residual = float(np.median(np.abs(raw[agree] - t_s[agree])))
-            if scale != 1.0:
-                model = model.scaled_about_camera(scale)
-            model, top_note = _choose_top(model, raw, rays, cfg)
-            if top_note:
-                notes.append(top_note)
-    elif scale != 1.0:
-        model = model.scaled_about_camera(scale)
+    model, n_agree, residual, returns = scale_from_returns(model, sil, depth_m, intrinsics, cfg)
+    if returns is not None:
+        model, top_note = _choose_top(model, returns[0], returns[1], cfg)
+        if top_note:
+            notes.append(top_note)
     quality: Quality = "good" if iou >= cfg.good_iou else ("fair" if iou >= cfg.fair_iou else "poor")
     model = _with(model, iou=float(iou), n_agree=n_agree, residual_m=residual, quality=quality, notes=tuple(notes))
     if iou < cfg.min_iou:
         return NoModel(f"a standing solid of revolution explains only {100 * iou:.0f}% of the mask "
                        f"(need {100 * cfg.min_iou:.0f}%)", "poor_fit")
     return model
+
+
+def scale_from_returns(
+    model: RevolutionModel, sil: Silhouette, depth_m: np.ndarray | None, K: CameraIntrinsics, cfg: ShapeConfig
+) -> tuple[RevolutionModel, int, float, tuple[np.ndarray, np.ndarray] | None]:
+    """Scale ``model`` about the camera by the front of the depth returns that agree with it.
+
+    Returns ``(model, n_agree, residual_m, (raw (N,), rays (N, 3)) or None)``: the sampled returns for later
+    hypothesis tests. One step, not iterated: the window around a moved model again holds returns in front
+    of it, so iterating walks the model toward the camera.
+    """
+    if not cfg.use_depth or depth_m is None:
+        return model, 0, float("nan"), None
+    d = np.asarray(depth_m, dtype=np.float32)[sil.y0:sil.y1, sil.x0:sil.x1]
+    vv, uu = np.nonzero(sil.inside & (d > 0) & np.isfinite(d))
+    pick = _sample_rows(len(vv), 2000, 3)
+    vv, uu = vv[pick], uu[pick]
+    if len(vv) == 0:
+        return model, 0, float("nan"), None
+    raw = d[vv, uu].astype(np.float64)
+    rays = np.column_stack([(uu + sil.x0 - K.cx) / K.fx, (vv + sil.y0 - K.cy) / K.fy, np.ones(len(uu))])
+    t_model, _ = model.intersect(rays)
+    ok = np.isfinite(t_model)
+    agree = ok & (np.abs(raw - np.where(ok, t_model, 0)) <= cfg.agree_m)
+    n_agree = int(agree.sum())
+    residual = float("nan")
+    if n_agree >= cfg.min_agree:
+        s = float(np.percentile(raw[agree] / t_model[agree], cfg.front_percentile))
+        scale = float(np.clip(s, 1 - cfg.max_scale_change, 1 + cfg.max_scale_change))
+        if abs(s - 1) > cfg.max_scale_change:
+            sil.notes.append(f"the agreeing returns asked for a {100 * (s - 1):+.1f}% scale; bounded to "
+                             f"±{100 * cfg.max_scale_change:.0f}% (is the vessel standing on something?)")
+        t_s = scale * t_model
+        agree = np.isfinite(t_s) & (np.abs(raw - np.where(np.isfinite(t_s), t_s, 0)) <= cfg.agree_m)
+        residual = float(np.median(np.abs(raw[agree] - t_s[agree]))) if agree.any() else float("nan")
+        if scale != 1.0:
+            model = model.scaled_about_camera(scale)
+    return model, n_agree, residual, (raw, rays)
 
 
 def _choose_top(
