@@ -54,7 +54,7 @@ from transgrasp.grasp import (
     score_grasps,
     vessel_com,
 )
-from transgrasp.shape import NoModel, RevolutionModel, ShapeConfig, fit_standing_revolution
+from transgrasp.shape import NoModel, RevolutionModel, ShapeConfig, fit_object_model
 
 __all__ = ["DEPTH_SOURCES", "ObjectResult", "Pipeline", "PipelineConfig", "PipelineResult", "largest_depth_group"]
 
@@ -75,9 +75,10 @@ class PipelineConfig:
     depth_fallback: Literal["network", "classical", "raw"] = "classical"
     """With depth='model': how the pixels no model explains are completed."""
     object_model: Literal["revolution", "off"] = "revolution"
-    """'revolution': fit a standing solid of revolution to every mask from the silhouette, the bench plane and the
-    depth returns that agree with it; where it fits, its completed surface (front and back) and frame are what the
-    grasp is planned on, whatever the depth source. 'off': plan on the back-projected (completed) depth only."""
+    """'revolution': fit a solid of revolution (standing, or lying) to every mask from the silhouette, the bench
+    plane and the depth returns that agree with it; where it fits, its completed surface (front and back) and
+    frame are what the grasp is planned on, whatever the depth source. 'off': plan on the back-projected
+    (completed) depth only."""
     shape: ShapeConfig = field(default_factory=ShapeConfig)
     """Object-model fitting settings."""
     candidates: Literal["sampler", "given"] = "sampler"
@@ -455,7 +456,7 @@ class Pipeline:
             others = None
             if union is not None and len(inst) > 1:
                 others = union & ~mask
-            obj.model = fit_standing_revolution(
+            obj.model = fit_object_model(
                 mask, frame.intrinsics, table, depth_m=frame.depth_m, occluders=others, cfg=cfg.shape
             )
 

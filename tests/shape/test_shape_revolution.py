@@ -216,3 +216,25 @@ def test_open_top_is_chosen_when_the_returns_see_the_inside():
     can = RevolutionModel(axis=up, foot=centre, heights_m=np.array([0.0, 0.08]), radii_m=np.array([0.03, 0.03]))
     closed = fit_standing_revolution(can.render(K)[0] > 0, K, plane, depth_m=_returns(can.render(K)[0], 0.3, 2))
     assert isinstance(closed, RevolutionModel) and not closed.open_top
+
+
+@pytest.mark.parametrize("yaw_deg", [0.0, 35.0])
+def test_lying_cylinder_is_fitted_lying(yaw_deg):
+    from transgrasp.shape import fit_lying_revolution, fit_object_model
+
+    up, plane, centre = bench_view(40.0, 0.45)
+    e1 = np.cross(up, [0, 0, 1.0])
+    e1 /= np.linalg.norm(e1)
+    a = np.cos(np.radians(yaw_deg)) * e1 + np.sin(np.radians(yaw_deg)) * np.cross(e1, up)
+    r, length = 0.02, 0.12
+    true = RevolutionModel(axis=a, foot=centre - 0.5 * length * a + r * up, heights_m=np.array([0.0, length]),
+                           radii_m=np.array([r, r]), pose="lying")
+    mask = true.render(K_D435)[0] > 0
+    fit = fit_lying_revolution(mask, K_D435, plane)
+    assert isinstance(fit, RevolutionModel) and fit.pose == "lying"
+    assert np.degrees(np.arccos(abs(fit.axis @ a))) < 3.0
+    q = fit.centre - true.centre
+    assert np.linalg.norm(q - (q @ a) * a) < 3e-3  # the axis line, across it
+    assert abs(fit.body_radius_m - r) < 2e-3
+    best = fit_object_model(mask, K_D435, plane)
+    assert isinstance(best, RevolutionModel) and best.pose == "lying"

@@ -5,7 +5,17 @@ grasp: it gives the object frame (axis, centre), the completed surface all aroun
 depth and normals rendered into the image, and a fit quality the safety gates can use.
 """
 
-from transgrasp.shape.fit import PlaneLike, ShapeConfig, fit_standing_revolution
+from transgrasp.shape.fit import PlaneLike, ShapeConfig, fit_object_model, fit_standing_revolution
+from transgrasp.shape.lying import fit_lying_revolution
 from transgrasp.shape.model import NoModel, RevolutionModel, orthonormal_pair
 
-__all__ = ["NoModel", "PlaneLike", "RevolutionModel", "ShapeConfig", "fit_standing_revolution", "orthonormal_pair"]
+__all__ = [
+    "NoModel",
+    "PlaneLike",
+    "RevolutionModel",
+    "ShapeConfig",
+    "fit_lying_revolution",
+    "fit_object_model",
+    "fit_standing_revolution",
+    "orthonormal_pair",
+]

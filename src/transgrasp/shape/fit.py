@@ -40,7 +40,8 @@ from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.errors import InputError
 from transgrasp.shape.model import NoModel, Quality, RevolutionModel, orthonormal_pair
 
-__all__ = ["PlaneLike", "ShapeConfig", "fit_standing_revolution"]
+__all__ = ["PlaneLike", "ShapeConfig", "Silhouette", "fit_object_model", "fit_standing_revolution",
+           "prepare_silhouette", "scale_from_returns"]
 
 
 class PlaneLike(Protocol):
@@ -57,6 +58,8 @@ class ShapeConfig:
 
     enabled: bool = True
     """Fit models at all (off: the pipeline uses the per-pixel depth only)."""
+    try_lying: bool = True
+    """When no standing model fits well (IoU below ``good_iou``), try a lying one too and keep the better fit."""
     height_step_m: float = 0.002
     """Spacing of the profile samples along the axis."""
     max_height_m: float = 0.45
@@ -538,3 +541,29 @@ def _with(model: RevolutionModel, **kw: Any) -> RevolutionModel:
     from dataclasses import replace
 
     return replace(model, **kw)
+
+
+def fit_object_model(
+    mask: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    plane: PlaneLike,
+    *,
+    depth_m: np.ndarray | None = None,
+    occluders: np.ndarray | None = None,
+    cfg: ShapeConfig | None = None,
+) -> RevolutionModel | NoModel:
+    """The best one-view model of ``mask``: standing, or lying when standing does not fit well (``try_lying``)."""
+    from transgrasp.shape.lying import fit_lying_revolution
+
+    cfg = cfg or ShapeConfig()
+    standing = fit_standing_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
+    if not cfg.try_lying or (isinstance(standing, RevolutionModel) and standing.iou >= cfg.good_iou):
+        return standing
+    lying = fit_lying_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
+    if isinstance(lying, NoModel):
+        if isinstance(standing, NoModel):
+            return NoModel(f"standing: {standing.reason}; lying: {lying.reason}", standing.code)
+        return standing
+    if isinstance(standing, NoModel) or lying.iou > standing.iou:
+        return lying
+    return standing
