@@ -31,6 +31,7 @@ from scipy.spatial import cKDTree
 from transgrasp.core.errors import FrameMismatchError, InputError
 from transgrasp.core.grasp import GraspGroup
 from transgrasp.geometry import ObjectGeometry, PointCloud, fit_object_frame
+from transgrasp.geometry.fitting import MAX_COORDINATE_M
 from transgrasp.grasp.contacts import jaw_contacts, revolution_contact_cloud
 from transgrasp.grasp.gripper import GripperConfig, TablePlane, gripper_collides, local_planes
 
@@ -38,6 +39,7 @@ __all__ = [
     "AntipodalSampler",
     "SamplerConfig",
     "check_object_cloud",
+    "check_object_geometry",
     "contact_depths",
     "sample_antipodal_grasps",
     "voxel_downsample",
@@ -103,6 +105,21 @@ def check_object_cloud(cloud: PointCloud, name: str = "object cloud", min_points
         raise InputError(f"{name} has no normals; use cloud.with_knn_normals() (or transgrasp.geometry.knn_normals)")
 
 
+def check_object_geometry(geometry: ObjectGeometry, name: str = "object geometry") -> None:
+    """Raise a clear :class:`InputError` for an object frame the grasp stage cannot use (NaN, zero axis, far away)."""
+    if not isinstance(geometry, ObjectGeometry):
+        raise InputError(f"{name} must be a transgrasp.geometry.ObjectGeometry, got {type(geometry).__name__}")
+    centroid = np.asarray(geometry.centroid, dtype=np.float64).reshape(-1)
+    axis = np.asarray(geometry.axis, dtype=np.float64).reshape(-1)
+    sizes = np.array([geometry.radius, geometry.height], dtype=np.float64)
+    if centroid.shape != (3,) or not np.all(np.isfinite(centroid)) or np.abs(centroid).max() > MAX_COORDINATE_M:
+        raise InputError(f"{name}: centroid must be a finite 3-vector in metres, got {geometry.centroid!r}")
+    if axis.shape != (3,) or not np.all(np.isfinite(axis)) or abs(np.linalg.norm(axis) - 1.0) > 1e-3:
+        raise InputError(f"{name}: axis must be a unit 3-vector, got {geometry.axis!r}; fit it with fit_object_frame")
+    if not np.all(np.isfinite(sizes)) or np.any(sizes < 0) or np.any(sizes > MAX_COORDINATE_M):
+        raise InputError(f"{name}: radius and height must be finite metres >= 0, got {sizes.tolist()}")
+
+
 def voxel_downsample(
     points: np.ndarray, normals: np.ndarray | None, voxel_m: float
 ) -> tuple[np.ndarray, np.ndarray | None]:
@@ -165,6 +182,8 @@ def sample_antipodal_grasps(
     assert nrm is not None
     nrm = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
     n_visible = len(pts)
+    if geometry is not None:
+        check_object_geometry(geometry)
     if geometry is not None and geometry.frame != cloud.frame:
         raise FrameMismatchError(f"geometry is in {geometry.frame!r} but the cloud is in {cloud.frame!r}")
     if cfg.complete_by_symmetry and geometry is None:
@@ -175,8 +194,10 @@ def sample_antipodal_grasps(
     if cfg.complete_by_symmetry and geometry is not None and geometry.axis_method == "normals":
         pts, nrm = revolution_contact_cloud(pts, np.asarray(geometry.centroid), np.asarray(geometry.axis))
     scene = pts if scene_points is None else np.asarray(scene_points, dtype=np.float64).reshape(-1, 3)
-    if not np.all(np.isfinite(scene)):
-        raise InputError("scene_points contain NaN/inf; drop invalid pixels before sampling")
+    if not np.all(np.isfinite(scene)) or np.abs(scene).max(initial=0.0) > MAX_COORDINATE_M:
+        raise InputError(
+            f"scene_points contain NaN/inf or coordinates beyond {MAX_COORDINATE_M:g} m; drop invalid pixels (metres)"
+        )
     if scene_points is not None and len(pts) > n_visible:
         scene = np.concatenate([scene, pts[n_visible:]])
     if table is not None:  # the plane test covers the table; its points would only cost time
@@ -225,6 +246,15 @@ def sample_antipodal_grasps(
     # 4: approach sweep around each closing axis, depths
     centres = (p1 + p2) / 2
     u, v = _perpendicular_basis(d)
+    if table is not None:
+        # start the sweep at "straight down" (the table's -normal, made orthogonal to the closing axis): the sweep
+        # then holds the exact top-down approach and, a quarter turn on, the exactly horizontal side approaches,
+        # the two a lab vessel is best grasped by (an arbitrary phase leaves them up to half a step off)
+        down = -table.normal[None, :] - (d @ -table.normal)[:, None] * d
+        norm = np.linalg.norm(down, axis=1, keepdims=True)
+        ok_down = norm[:, 0] > 1e-6
+        u = np.where(ok_down[:, None], down / np.maximum(norm, 1e-12), u)
+        v = np.where(ok_down[:, None], np.cross(d, u), v)
     phis = 2 * np.pi * np.arange(cfg.n_approaches) / cfg.n_approaches
     a = np.cos(phis)[None, :, None] * u[:, None, :] + np.sin(phis)[None, :, None] * v[:, None, :]  # (R, A, 3)
     a = a.reshape(-1, 3)

@@ -59,7 +59,7 @@ class ShapeConfig:
     enabled: bool = True
     """Fit models at all (off: the pipeline uses the per-pixel depth only)."""
     try_lying: bool = True
-    """When no standing model fits well (IoU below ``good_iou``), try a lying one too and keep the better fit."""
+    """Fit a lying model too and keep the hypothesis the depth returns (or, without them, the silhouette) favour."""
     height_step_m: float = 0.002
     """Spacing of the profile samples along the axis."""
     max_height_m: float = 0.45
@@ -552,18 +552,26 @@ def fit_object_model(
     occluders: np.ndarray | None = None,
     cfg: ShapeConfig | None = None,
 ) -> RevolutionModel | NoModel:
-    """The best one-view model of ``mask``: standing, or lying when standing does not fit well (``try_lying``)."""
+    """The best one-view model of ``mask``: standing or lying (``try_lying``).
+
+    A tube lying with its axis toward the camera and a vessel standing behind its outline can have the same
+    silhouette; what tells them apart is the depth: the hypothesis more of the returns agree with wins (both
+    after their own scale step), the silhouette IoU decides when the returns cannot (fewer than ``min_agree``
+    for both).
+    """
     from transgrasp.shape.lying import fit_lying_revolution
 
     cfg = cfg or ShapeConfig()
     standing = fit_standing_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
-    if not cfg.try_lying or (isinstance(standing, RevolutionModel) and standing.iou >= cfg.good_iou):
+    if not cfg.try_lying:
         return standing
     lying = fit_lying_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
     if isinstance(lying, NoModel):
         if isinstance(standing, NoModel):
             return NoModel(f"standing: {standing.reason}; lying: {lying.reason}", standing.code)
         return standing
-    if isinstance(standing, NoModel) or lying.iou > standing.iou:
+    if isinstance(standing, NoModel):
         return lying
-    return standing
+    if max(standing.n_agree, lying.n_agree) >= cfg.min_agree and standing.n_agree != lying.n_agree:
+        return lying if lying.n_agree > standing.n_agree else standing
+    return lying if lying.iou > standing.iou else standing

@@ -7,7 +7,8 @@ The paper (Sec. IV-D) counts a trial as a success only when every stage succeeds
   with the object's slip in the hand ≤ ``grasp_slip_mm`` and no drop;
 * **transport** — still held after the horizontal move, moved ≥ ``min_transport_fraction`` of it,
   extra slip ≤ ``transport_slip_mm``;
-* **placement** — released upright (tilt ≤ ``place_tilt_deg``) and still for ``still_window_s``
+* **placement** — released upright (tilt ≤ ``place_tilt_deg``; a vessel that was lying: put down lying, its
+  axis' elevation changed by at most that) and still for ``still_window_s``
   (speed, angular speed and drift below thresholds);
 * **liquid** — for a filled vessel, no spill by execution's slosh model fed with the *executed*
   vessel trajectory (CoM acceleration and axis from the twin).
@@ -136,6 +137,20 @@ def tilt_deg(quats_wxyz: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(zz, -1.0, 1.0)))
 
 
+def tilt_from_rest_deg(quats_wxyz: np.ndarray) -> np.ndarray:
+    """Tilt (deg) of a body over a trial, relative to how it rests at the first sample.
+
+    A vessel that starts upright (axis within 45° of vertical): its axis' angle from vertical, as
+    :func:`tilt_deg`. One that starts lying: how far its axis' elevation above the horizontal changed (it must
+    be carried and put down lying; turning about the vertical is no tilt).
+    """
+    tilts = tilt_deg(quats_wxyz)
+    if tilts.size == 0 or tilts.reshape(-1)[0] < 45.0:
+        return tilts
+    elevation = 90.0 - tilts
+    return np.abs(elevation - elevation.reshape(-1)[0])
+
+
 def _axes_z(quats_wxyz: np.ndarray) -> np.ndarray:
     return np.stack([quat_to_matrix(q)[:, 2] for q in quats_wxyz])
 
@@ -211,7 +226,7 @@ def evaluate_trial(
     i_rel = _first_index_at(t, rel_start)
     com_tool = _in_tool(a["tool_pos_m"], a["tool_quat"], com_w)
     slip = np.linalg.norm(com_tool - com_tool[i_close], axis=1) * 1000.0
-    tilts = tilt_deg(quat)
+    tilts = tilt_from_rest_deg(quat)
     carry = slice(i_close, i_rel + 1)
     slip_carry = float(slip[carry].max()) if i_rel >= i_close else float("nan")
     max_tilt = float(tilts[i_close:].max())

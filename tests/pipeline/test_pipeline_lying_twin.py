@@ -1,0 +1,86 @@
+"""A lying vessel, end to end: one view -> a lying one-view model -> a top grasp -> executed in the twin."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pipeline_scene import look_at
+
+from transgrasp.core import CameraIntrinsics, RGBDFrame, RigidTransform
+from transgrasp.datasets import instances_from_masks
+from transgrasp.grasp import TablePlane
+from transgrasp.labware.catalogue import make_vessel
+from transgrasp.pipeline import Pipeline, PipelineConfig
+from transgrasp.sim.labware_adapter import vessel_to_body
+from transgrasp.sim.trial import default_execution_config, run_trial
+
+XY = (0.0, 0.0)  # the twin's bench origin, 0.45 m in front of the arm's shoulder
+
+
+def _lying_scene(yaw_deg: float):
+    vessel = make_vessel("test_tube_25x150")
+    r = float(vessel.outer_radius_at(0.5 * vessel.height_m))
+    # the tube's axis (its z) horizontal, turned by yaw about the vertical, resting on its wall
+    c, s = np.cos(np.radians(yaw_deg)), np.sin(np.radians(yaw_deg))
+    Rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    Ry = np.array([[0, 0, 1.0], [0, 1, 0], [-1.0, 0, 0]])  # obj z -> world x
+    R = Rz @ Ry
+    t = np.array([XY[0], XY[1], r]) - R @ np.array([0, 0, 0.5 * vessel.height_m])
+    T_world_obj = RigidTransform(R, t, "obj", "world")
+    body = vessel_to_body(vessel, object_id=1, fill_fraction=0.0, T_world_obj=T_world_obj)
+    mesh = vessel.glass_mesh().copy()
+    mesh.apply_transform(T_world_obj.matrix)
+    return body, mesh
+
+
+def _render(mesh, W=320, H=240, elevation_deg=50.0, distance_m=0.5):
+    import trimesh
+
+    K = CameraIntrinsics(fx=615.0 * W / 640, fy=615.0 * W / 640, cx=(W - 1) / 2, cy=(H - 1) / 2, width=W, height=H)
+    el = np.radians(elevation_deg)
+    target = np.array([XY[0], XY[1], 0.01])
+    eye = target + distance_m * np.array([-np.cos(el), 0.0, np.sin(el)])
+    T_base_cam = look_at(eye, target)
+    table = trimesh.creation.box(extents=[1.2, 1.2, 0.02])
+    table.apply_translation([*XY, -0.01])
+    v, u = np.mgrid[0:H, 0:W].astype(np.float64)
+    rays_cam = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], -1).reshape(-1, 3)
+    dirs = T_base_cam.apply_vectors(rays_cam)
+    origins = np.tile(eye, (len(dirs), 1))
+    best = np.full(H * W, np.inf)
+    ids = np.zeros(H * W, np.int32)
+    for oid, m in ((1, mesh), (0, table)):
+        locs, ray, _ = m.ray.intersects_location(origins, dirs, multiple_hits=False)
+        z = T_base_cam.inverse().apply(locs)[:, 2]
+        closer = z < best[ray]
+        best[ray[closer]] = z[closer]
+        ids[ray[closer]] = oid
+    depth = np.where(np.isfinite(best), best, 0).reshape(H, W).astype(np.float32)
+    return RGBDFrame(np.full((H, W, 3), 120, np.uint8), depth, K, T_base_cam=T_base_cam), ids.reshape(H, W) == 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("yaw_deg", [90.0, 30.0])
+def test_lying_test_tube_gets_a_top_grasp_that_succeeds_in_the_twin(yaw_deg):
+    body, mesh = _lying_scene(yaw_deg)
+    frame, mask = _render(mesh)
+    # the sensor sees the bench well and the glass poorly: keep only a fifth of the tube's returns
+    rng = np.random.default_rng(0)
+    raw = np.where(mask & (rng.random(mask.shape) > 0.2), 0.0, frame.depth_m).astype(np.float32)
+    frame = RGBDFrame(frame.rgb, raw, frame.intrinsics, T_base_cam=frame.T_base_cam)
+    cfg = PipelineConfig(segmentation="given", depth="model", depth_fallback="raw",
+                         execution=default_execution_config())
+    res = Pipeline(cfg)(frame, instances=instances_from_masks(mask[None]),
+                        table=TablePlane.from_base_height(0.0, frame.T_base_cam))
+    model = res.objects[0].model
+    assert model is not None and getattr(model, "pose", None) == "lying", model
+    axis_base = frame.T_base_cam.apply_vectors(model.axis[None])[0]
+    assert abs(axis_base[2]) < np.sin(np.radians(5))  # horizontal
+    assert res.status == "ok", res.reasons
+    g = res.chosen
+    T_base_grasp = frame.T_base_cam @ g.pose("grasp")
+    assert T_base_grasp.rotation[2, 0] < -0.8  # approach from above
+    U, _, Vt = np.linalg.svd(T_base_grasp.rotation)
+    T_base_grasp = RigidTransform(U @ Vt, T_base_grasp.translation, "grasp", "base")
+    out = run_trial([body], 1, T_base_grasp, width_m=g.width, depth_m=g.depth)
+    assert out.success, out.to_record()
