@@ -55,6 +55,7 @@ from transgrasp.grasp import (
     vessel_com,
 )
 from transgrasp.shape import NoModel, RevolutionModel, ShapeConfig, fit_object_model
+from transgrasp.shape.verify import VerifyConfig, check_model, same_object
 
 __all__ = ["DEPTH_SOURCES", "ObjectResult", "Pipeline", "PipelineConfig", "PipelineResult", "largest_depth_group"]
 
@@ -81,6 +82,9 @@ class PipelineConfig:
     (completed) depth only."""
     shape: ShapeConfig = field(default_factory=ShapeConfig)
     """Object-model fitting settings."""
+    verify: VerifyConfig = field(default_factory=VerifyConfig)
+    """The consistency stage: detections checked against their object models (fragments merged, impossible
+    ones dropped with the reason); by default on the detector's masks only."""
     candidates: Literal["sampler", "given"] = "sampler"
     """'sampler': our antipodal sampler; 'given': a GraspGroup passed to the call (graspnetAPI/Contact-GraspNet)."""
     transparent_labels_only: bool = False
@@ -165,6 +169,8 @@ class PipelineResult:
     notes: list[str] = field(default_factory=list)
     depth_source_map: np.ndarray | None = None
     """(H, W) uint8 where each completed depth pixel came from: see :data:`DEPTH_SOURCES`."""
+    rejected: list[dict[str, Any]] = field(default_factory=list)
+    """Detections the consistency stage dropped: ``box``, ``score``, ``code``, ``reason`` (see shape.verify)."""
 
     @property
     def status(self) -> str:
@@ -220,6 +226,7 @@ class PipelineResult:
             "objects": objects,
             "depth_source": self.depth_source,
             "depth_source_share": self._source_share(),
+            "rejected": self.rejected,
             "depth_scale": depth_scale,
             "image_size": list(self.frame.shape),
             "timings_s": self.timings_s,
@@ -255,6 +262,13 @@ def largest_depth_group(depths_m: np.ndarray, gap_m: float) -> np.ndarray:
     keep = np.zeros(d.size, bool)
     keep[order[bounds[k] : bounds[k + 1]]] = True
     return keep
+
+
+def _box_of(mask: np.ndarray) -> list[float]:
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if not rows.size:
+        return [0.0, 0.0, 0.0, 0.0]
+    return [float(cols[0]), float(rows[0]), float(cols[-1] + 1), float(rows[-1] + 1)]
 
 
 class _Timer:
@@ -441,24 +455,102 @@ class Pipeline:
     def _fit_models(
         self, frame: RGBDFrame, inst: Instances, objects: list[ObjectResult], table: TablePlane | None,
         target: int | None, notes: list[str],
-    ) -> None:
-        """A one-view object model per mask (see :mod:`transgrasp.shape`), or the reason there is none."""
+    ) -> tuple[Instances, list[ObjectResult], list[dict[str, Any]]]:
+        """A one-view object model per mask (see :mod:`transgrasp.shape`), or the reason there is none; then the
+        consistency stage (:mod:`transgrasp.shape.verify`): fragments merged, detections no vessel on the bench
+        could make dropped. Returns ``(instances, objects, rejected)``, re-indexed when something changed."""
         cfg = self.config
         if cfg.object_model == "off" or not cfg.shape.enabled:
-            return
+            return inst, objects, []
         if table is None:
             for obj in objects:
                 obj.model = NoModel("no support plane was found, and a one-view model stands on one", "no_plane")
-            return
-        union = inst.masks.any(axis=0) if len(inst) else None
+            return inst, objects, []
+
+        def fit(i: int, masks: np.ndarray) -> RevolutionModel | NoModel:
+            others = masks.any(axis=0) & ~masks[i] if len(masks) > 1 else None
+            return fit_object_model(masks[i], frame.intrinsics, table, depth_m=frame.depth_m, occluders=others,
+                                    cfg=cfg.shape)
+
         for obj in objects:
-            mask = inst.masks[obj.index]
-            others = None
-            if union is not None and len(inst) > 1:
-                others = union & ~mask
-            obj.model = fit_object_model(
-                mask, frame.intrinsics, table, depth_m=frame.depth_m, occluders=others, cfg=cfg.shape
-            )
+            obj.model = fit(obj.index, inst.masks)
+        mode = cfg.verify.mode
+        active = mode == "on" or (mode == "auto" and cfg.segmentation == "network")
+        if not active or len(inst) == 0:
+            return inst, objects, []
+        if target is not None:
+            notes.append("a target was named: the consistency stage kept every detection as it is")
+            return inst, objects, []
+        # ---- merge fragments: touching detections whose union one vessel explains (at least as well as the
+        # parts), or detections whose models stand at the same place
+        masks = inst.masks.copy()
+        models: list[RevolutionModel | NoModel | None] = [o.model for o in objects]
+        alive = list(range(len(objects)))
+        groups = {i: [i] for i in alive}
+        grown = [ndimage.binary_dilation(m, iterations=3) for m in masks]
+        changed = True
+        while changed:
+            changed = False
+            for ii, i in enumerate(alive):
+                for j in alive[ii + 1:]:
+                    mi, mj = models[i], models[j]
+                    same = (isinstance(mi, RevolutionModel) and isinstance(mj, RevolutionModel)
+                            and same_object(mi, mj, cfg.verify))
+                    if not same and not (grown[i] & masks[j]).any():
+                        continue
+                    union = masks[i] | masks[j]
+                    rest = np.delete(masks, [i, j], axis=0)
+                    trial_masks = np.concatenate([union[None], rest]) if len(rest) else union[None]
+                    m_union = fit(0, trial_masks)
+                    parts = [m.iou if isinstance(m, RevolutionModel) else 0.0 for m in (mi, mj)]
+                    if not isinstance(m_union, RevolutionModel) or (not same and m_union.iou < max(
+                            cfg.verify.min_iou, min(parts))):
+                        continue
+                    if check_model(m_union, union, frame.depth_m, frame.intrinsics, cfg.verify) is not None:
+                        continue
+                    masks[i], models[i] = union, m_union
+                    grown[i] = ndimage.binary_dilation(union, iterations=3)
+                    groups[i] += groups.pop(j)
+                    alive.remove(j)
+                    changed = True
+                    break
+                if changed:
+                    break
+        if len(alive) < len(objects):
+            new_masks = masks[alive]
+            lead = [max(groups[i], key=lambda k: float(inst.scores[k])) for i in alive]
+            boxes = np.array([_box_of(m) for m in new_masks], dtype=np.float32)
+            merged = Instances(boxes, inst.labels[lead], np.array([inst.scores[groups[i]].max() for i in alive]),
+                               new_masks, inst.edge_map)
+            notes.append(f"consistency: {len(objects) - len(alive)} fragment(s) merged into the detection one "
+                         "vessel explains")
+            new_objects = []
+            for k, i in enumerate(alive):
+                o = ObjectResult(k, int(merged.labels[k]), float(merged.scores[k]), int(new_masks[k].sum()))
+                o.model = models[i]
+                new_objects.append(o)
+            inst, objects = merged, new_objects
+        # ---- drop what no vessel on the bench could make
+        rejected: list[dict[str, Any]] = []
+        keep = []
+        for obj in objects:
+            why = check_model(obj.model, inst.masks[obj.index], frame.depth_m, frame.intrinsics, cfg.verify)
+            if why is None:
+                keep.append(obj.index)
+            else:
+                rejected.append({"box": inst.boxes[obj.index].tolist(), "score": obj.score, "code": why[0],
+                                 "reason": why[1], "n_mask_pixels": obj.n_mask_pixels})
+        if rejected:
+            notes.append(f"consistency: {len(rejected)} detection(s) rejected ("
+                         + ", ".join(sorted({r['code'] for r in rejected})) + ")")
+            inst = inst.select(np.asarray(keep, dtype=np.int64))
+            kept = []
+            for k, i in enumerate(keep):
+                o = objects[i]
+                o.index = k
+                kept.append(o)
+            objects = kept
+        return inst, objects, rejected
 
     def _fit_table(self, points: np.ndarray, frame: RGBDFrame, notes: list[str]) -> TablePlane:
         """The support plane from the background cloud: RANSAC (a wall or distractors don't tilt it), normal
@@ -516,6 +608,7 @@ class Pipeline:
             raise InputError(f"table plane must be in the camera frame 'cam', got {table.frame!r}")
         if len(inst) == 0:
             reasons.append("no glassware detected in the frame")
+        rejected: list[dict[str, Any]] = []
         if not (frame.depth_m > 0).any() and cfg.depth_stage() != "given":
             reasons.append("the depth image has no valid pixel (all 0 = missing); check the depth file and its scale")
         if not reasons:
@@ -532,7 +625,7 @@ class Pipeline:
                 elif table is None:
                     notes.append("too little background depth to fit the table plane; table collisions not checked")
             with timer.stage("models"):
-                self._fit_models(frame, inst, objects, table, target, notes)
+                inst, objects, rejected = self._fit_models(frame, inst, objects, table, target, notes)
         with timer.stage("depth"):
             depth, source_map = self._complete(frame, inst, depth_m, notes, objects)
         if not (depth > 0).any() and not reasons:
@@ -626,6 +719,7 @@ class Pipeline:
             timings_s=timings,
             notes=notes,
             depth_source_map=source_map,
+            rejected=rejected,
         )
 
     @staticmethod

@@ -1,0 +1,110 @@
+"""The consistency stage: each threshold on a constructed case just either side of it."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from test_shape_revolution import K_D435, bench_view, standing
+
+from transgrasp.core import RGBDFrame
+from transgrasp.datasets import instances_from_masks
+from transgrasp.pipeline import Pipeline, PipelineConfig
+from transgrasp.shape import NoModel
+from transgrasp.shape.verify import VerifyConfig, catalogue_ranges, check_model, same_object
+
+CFG = VerifyConfig()
+
+
+@pytest.fixture(scope="module")
+def scene():
+    up, plane, centre = bench_view(40.0, 0.45)
+    model = standing(up, centre, [0.0, 0.12], [0.03, 0.03])
+    depth, _ = model.render(K_D435)
+    return model, depth > 0, depth, plane
+
+
+def test_catalogue_ranges_span_the_labware():
+    r_lo, r_hi, h_lo, h_hi = catalogue_ranges()
+    assert 0.005 < r_lo < 0.01 and 0.04 < r_hi < 0.07  # test tube 13 mm ... 500 ml beaker
+    assert 0.05 < h_lo < h_hi < 0.4
+
+
+def test_iou_threshold_either_side(scene):
+    model, mask, depth, _ = scene
+    assert check_model(replace(model, iou=CFG.min_iou + 0.01), mask, depth, K_D435, CFG) is None
+    code, _ = check_model(replace(model, iou=CFG.min_iou - 0.01), mask, depth, K_D435, CFG)
+    assert code == "not_a_vessel_shape"
+
+
+def test_size_thresholds_either_side(scene):
+    model, mask, _, _ = scene
+    r_lo, r_hi, _, _ = catalogue_ranges()
+    limit = r_hi * (1 + CFG.size_margin)
+    for r, ok in ((0.99 * limit, True), (1.01 * limit, False)):
+        m = replace(model, radii_m=np.full(2, r))
+        res = check_model(m, mask, None, K_D435, CFG)
+        assert (res is None) == ok, (r, res)
+        if not ok:
+            assert res[0] == "implausible_size"
+
+
+def test_returns_in_front_threshold_either_side(scene):
+    model, mask, depth, _ = scene
+    rng = np.random.default_rng(0)
+    for share, ok in ((CFG.max_front_share - 0.05, True), (CFG.max_front_share + 0.05, False)):
+        front = mask & (rng.random(mask.shape) < share)
+        # returns 5 cm in front where 'front', 2 cm behind (seen through) elsewhere
+        raw = np.where(front, depth - 0.05, np.where(mask, depth + 0.02, 0)).astype(np.float32)
+        res = check_model(model, mask, raw, K_D435, CFG)
+        assert (res is None) == ok, (share, res)
+        if not ok:
+            assert res[0] == "not_on_bench"
+    # returns behind the model (glass is seen through) never count against it
+    assert check_model(model, mask, np.where(mask, depth + 0.2, 0).astype(np.float32), K_D435, CFG) is None
+
+
+def test_no_model_reasons_map_to_codes(scene):
+    _, mask, _, _ = scene
+    assert check_model(NoModel("x", "poor_fit"), mask, None, K_D435, CFG)[0] == "not_a_vessel_shape"
+    assert check_model(NoModel("x", "too_small"), mask, None, K_D435, CFG)[0] == "too_small"
+    assert check_model(NoModel("no bench", "no_plane"), mask, None, K_D435, CFG) is None  # cannot be checked
+
+
+def test_same_object_thresholds(scene):
+    model, *_ = scene
+    side = np.cross(model.axis, [0, 0, 1.0])
+    side /= np.linalg.norm(side)
+    near = CFG.merge_foot_m + 0.5 * model.max_radius_m
+    assert same_object(model, replace(model, foot=model.foot + 0.95 * near * side), CFG)
+    assert not same_object(model, replace(model, foot=model.foot + 1.05 * near * side), CFG)
+    tilt = np.radians(CFG.merge_axis_deg + 1)
+    tilted = np.cos(tilt) * model.axis + np.sin(tilt) * side
+    assert not same_object(model, replace(model, axis=tilted), CFG)
+
+
+def test_pipeline_merges_fragments_and_drops_the_impossible(scene):
+    model, mask, depth, plane = scene
+    rows = np.flatnonzero(mask.any(axis=1))
+    cut = rows[0] + (rows[-1] - rows[0]) // 2
+    top, bottom = mask.copy(), mask.copy()
+    top[cut:] = False
+    bottom[:cut] = False
+    blob = np.zeros_like(mask)  # a far-off 'detection' high in the image: nothing standing on the bench
+    blob[5:60, 1100:1250] = True
+    frame = RGBDFrame(np.full((*mask.shape, 3), 128, np.uint8), np.where(mask, 0, 0.9).astype(np.float32), K_D435)
+    cfg = PipelineConfig(segmentation="given", depth="model", depth_fallback="raw", plan=False,
+                         verify=VerifyConfig(mode="on"))
+    res = Pipeline(cfg)(frame, instances=instances_from_masks(np.stack([top, bottom, blob])), table=plane)
+    assert len(res.instances) == 1
+    assert (res.instances.masks[0] == mask).all()
+    assert [r["code"] for r in res.rejected] and res.rejected[0]["code"] in (
+        "implausible_size", "not_a_vessel_shape", "no_model", "not_on_bench")
+    doc = res.to_json()
+    assert doc["rejected"][0]["reason"]
+    assert any("merged" in n for n in res.notes)
+    # given masks are trusted by default: nothing merged or dropped
+    res_given = Pipeline(replace(cfg, verify=VerifyConfig()))(frame, instances=instances_from_masks(
+        np.stack([top, bottom, blob])), table=plane)
+    assert len(res_given.instances) == 3 and res_given.rejected == []
