@@ -17,6 +17,7 @@ from typing import Any, Literal
 import numpy as np
 
 from transgrasp.core.errors import InputError, TransGraspError
+from transgrasp.core.grasp import Grasp
 from transgrasp.core.transform import RigidTransform
 from transgrasp.evaluation.grasp_quality import approach_error, compare_top1, height_offset, ideal_mode
 from transgrasp.geometry import fit_object_frame
@@ -168,6 +169,7 @@ def evaluate_grasp_quality(
                 skipped["no candidates"] = skipped.get("no candidates", 0) + 1
                 continue
             raw_top1 = cands[int(np.argmax(cands.scores))]
+            assert isinstance(raw_top1, Grasp)
             mode = "side" if gt.upright else "top"
             row: dict[str, Any] = {"sample_id": sample.sample_id, "object_id": oid, "ideal": mode,
                                    "gt_source": gt.source,

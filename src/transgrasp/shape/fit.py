@@ -47,9 +47,14 @@ __all__ = ["PlaneLike", "ShapeConfig", "Silhouette", "fit_object_model", "fit_st
 class PlaneLike(Protocol):
     """A support plane ``height(p) = normal · p + offset_m`` in the camera frame (``TablePlane`` is one)."""
 
-    normal: np.ndarray
-    offset_m: float
-    frame: str
+    @property
+    def normal(self) -> np.ndarray: ...
+
+    @property
+    def offset_m(self) -> float: ...
+
+    @property
+    def frame(self) -> str: ...
 
 
 @dataclass
@@ -333,6 +338,7 @@ def fit_standing_revolution(
             self.samp = _Crossings(np.concatenate([in_uv[si], out_uv[so]]), intrinsics, up, cam_h, E, self.heights)
 
         def carve(self, f: np.ndarray) -> np.ndarray:
+            assert cfg is not None
             r = np.minimum(np.sqrt(self.ring.dist2(f).min(axis=0).astype(np.float64)), cfg.max_radius_m)
             # a disk whose centre is seen outside the mask is empty (the outline alone cannot tell: a disk
             # seen wholly outside the mask never crosses it)
@@ -340,7 +346,7 @@ def fit_standing_revolution(
 
         def covered(self, f: np.ndarray) -> np.ndarray:
             r = self.carve(f).astype(np.float32)
-            return (self.samp.dist2(f) <= (r * r)[None, :]).any(axis=1)
+            return np.asarray((self.samp.dist2(f) <= (r * r)[None, :]).any(axis=1))
 
         def score(self, f: np.ndarray) -> float:
             c = self.covered(f)

@@ -74,7 +74,7 @@ def fit_lying_revolution(
     if down.sum() < 10:
         return NoModel("the mask's rays do not come down to the support plane", "no_plane")
     t_bench = (0.0 - cam_h) / alpha[down]
-    h0 = 0.5 * sil.width_px * float(np.median(t_bench)) / intrinsics.fx * 0.5
+    h0: float = 0.5 * sil.width_px * float(np.median(t_bench)) / intrinsics.fx * 0.5
     h0 = float(np.clip(h0, cfg.min_radius_m, min(cfg.max_radius_m, 0.8 * cam_h)))
     t0 = (h0 - cam_h) / alpha[down]
     xy = (t0[:, None] * in_rays[down]) @ E.T  # plane coordinates of the crossings
@@ -113,15 +113,15 @@ def fit_lying_revolution(
     phi, c, h = phi0, 0.0, h0
     best = score(phi, c, h)
     for _ in range(3):
-        d_phi, d_c = np.radians(6.0), max(h, 0.005)
-        while d_c >= cfg.search_min_step_m:
+        d_phi, step_c = np.radians(6.0), max(h, 0.005)
+        while step_c >= cfg.search_min_step_m:
             improved = False
-            for dp, dc in ((d_phi, 0), (-d_phi, 0), (0, d_c), (0, -d_c)):
+            for dp, dc in ((d_phi, 0.0), (-d_phi, 0.0), (0.0, step_c), (0.0, -step_c)):
                 sc = score(phi + dp, c + dc, h)
                 if sc > best + 1e-9:
                     phi, c, best, improved = phi + dp, c + dc, sc, True
             if not improved:
-                d_phi, d_c = d_phi / 2, d_c / 2
+                d_phi, step_c = d_phi / 2, step_c / 2
         _, r, _, _ = profile(phi, c, h)
         h_new = float(np.clip(np.percentile(r[r > 0], 95) if (r > 0).any() else h, cfg.min_radius_m,
                               cfg.max_radius_m))

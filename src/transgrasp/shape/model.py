@@ -221,7 +221,7 @@ class RevolutionModel:
                 nrm.append(np.tile(sign * self.axis, (n_t, 1)))
         return np.concatenate(pts), np.concatenate(nrm)
 
-    def _ray_coeffs(self, rays: np.ndarray) -> tuple[np.ndarray, ...]:
+    def _ray_coeffs(self, rays: np.ndarray) -> tuple[Any, ...]:
         E = orthonormal_pair(self.axis)
         alpha = rays @ self.axis
         beta = -float(self.axis @ self.foot)

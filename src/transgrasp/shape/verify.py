@@ -68,13 +68,15 @@ class VerifyConfig:
 
 
 def check_model(
-    model: RevolutionModel | NoModel,
+    model: RevolutionModel | NoModel | None,
     mask: np.ndarray,
     depth_m: np.ndarray | None,
     intrinsics: CameraIntrinsics,
     cfg: VerifyConfig,
 ) -> tuple[str, str] | None:
     """``(code, reason)`` why the detection is not a vessel on the bench, or None when it passes every check."""
+    if model is None:
+        return None  # not modelled (models off): nothing to check
     if isinstance(model, NoModel):
         code = "not_a_vessel_shape" if model.code in ("poor_fit", "not_on_plane") else model.code
         if code == "no_plane":

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -72,7 +72,7 @@ class CampaignConfig:
     """Seeds tried per requested trial when a scene has no stable upright vessel to pick (scene rejected)."""
     completion_weights: str | None = None
     """Depth-completion weights for ``--depth completed`` (None = the shipped model)."""
-    object_model: str = "revolution"
+    object_model: Literal["revolution", "off"] = "revolution"
     """The pipeline's one-view object models: 'revolution' (its default) or 'off' (the per-pixel cloud only)."""
 
 
