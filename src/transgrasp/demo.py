@@ -3,10 +3,12 @@
 1. Build the labware catalogue and draw it (``labware.png``).
 2. Generate a clutter scene: MuJoCo-settled vessels and distractors, Mitsuba-rendered glass, the
    D435-like raw depth (``transgrasp.synth``).
-3. Run the pipeline on the rendered frame with the shipped networks (detector → depth completion →
-   object frames → antipodal candidates → geometry–physics refinement and safety gates → plan).
-   Without shipped weights (a fresh checkout before training) the demo says so and uses the
-   scene's ground-truth masks and depth instead, so the rest of the chain still runs.
+3. Run the pipeline on the rendered frame with its own perception: the shipped detector's masks →
+   one-view object models on the fitted bench plane (the raw depth as evidence; the depth network
+   fills what no model explains) → antipodal candidates → geometry–physics refinement and safety
+   gates → plan. Without shipped detector weights (a fresh checkout before training) the demo says
+   so and uses the scene's ground-truth masks instead. ``oracle=True`` repeats the scene with the
+   ground-truth masks and depth as a comparison.
 4. Execute the chosen grasp in the MuJoCo digital twin and judge it with the paper's criteria.
 5. Write ``report.png`` / ``report.html`` / ``result.json`` and print a one-screen summary.
 """
@@ -88,6 +90,7 @@ def run_demo(
     width: int = 640,
     height: int = 480,
     console: Console | None = None,
+    oracle: bool = False,
 ) -> DemoResult:
     """Run the demo into ``out_dir``; returns where everything went and how the trial ended."""
     from transgrasp.assets import DEPTH_LITE, DET_LITE, shipped
@@ -112,15 +115,19 @@ def run_demo(
     frame = RGBDFrame(sample.rgb, sample.depth_raw_m, scene.intrinsics, T_base_cam=T_base_cam)
 
     have_det, have_depth = shipped(DET_LITE), shipped(DEPTH_LITE)
+    from transgrasp.shape.verify import VerifyConfig
+
     cfg = PipelineConfig(
         segmentation="given",  # detected below (or ground truth) so the liquids can be matched to instances
-        depth="network" if have_depth else "given",
+        verify=VerifyConfig(mode="on" if have_det else "off"),  # the detector's masks go through the checks
+        depth="model",
+        depth_fallback="network" if have_depth else "classical",
         execution=default_execution_config(),  # the twin's arm: shoulder 0.45 m behind the bench origin
     )
     if not have_det:
         notes.append("no shipped detector weights: ground-truth masks of the glass stand in for TransGraspNet-Det")
     if not have_depth:
-        notes.append("no shipped depth weights: ground-truth depth stands in for TransGraspNet-Depth")
+        notes.append("no shipped depth weights: the classical fill completes what no object model explains")
     result, files, trial_record, gt_ids = _pass(
         console,
         out,
@@ -130,18 +137,14 @@ def run_demo(
         scene,
         T_base_cam,
         use_det=have_det,
-        use_depth=have_depth,
+        oracle=False,
         notes=notes,
         extra={"scene": {"seed": seed, "scenario": scenario, "render_s": round(t_scene, 3)}},
     )
     files["labware"] = out / "labware.png"
     _summary(console, result, gt_ids, trial_record, files, time.perf_counter() - t_start)
-    if result.status != "ok" and (have_det or have_depth):
-        console.rule("the same scene with ground-truth masks and depth (oracle perception)")
-        console.print(
-            "[dim]The networks' output was refused above; to show the rest of the chain (grasp, plan, twin) the "
-            "demo repeats the scene with the ground-truth masks and depth in place of the networks.[/]"
-        )
+    if oracle:
+        console.rule("the same scene with ground-truth masks and depth (oracle perception, for comparison)")
         oracle_notes = ["oracle perception: ground-truth masks and depth stand in for the networks"]
         o_result, o_files, o_trial, o_ids = _pass(
             console,
@@ -152,7 +155,7 @@ def run_demo(
             scene,
             T_base_cam,
             use_det=False,
-            use_depth=False,
+            oracle=True,
             notes=oracle_notes,
             extra={"scene": {"seed": seed, "scenario": scenario}},
         )
@@ -171,7 +174,7 @@ def _pass(
     T_base_cam: RigidTransform,
     *,
     use_det: bool,
-    use_depth: bool,
+    oracle: bool,
     notes: list[str],
     extra: dict[str, Any],
 ) -> tuple[Any, dict[str, Path], dict[str, Any] | None, list[int | None]]:
@@ -186,8 +189,8 @@ def _pass(
     from transgrasp.sim.render import KeyframeUnavailableError, render_keyframes
     from transgrasp.sim.trial import run_trial
 
-    with console.status("running the pipeline" + (" (networks)" if use_det or use_depth else " (ground truth)")):
-        pipe = Pipeline.from_pretrained(config=replace(cfg, depth="network" if use_depth else "given"))
+    with console.status("running the pipeline" + (" (ground truth)" if oracle else " (own perception)")):
+        pipe = Pipeline.from_pretrained(config=replace(cfg, depth="given") if oracle else cfg)
         t0 = time.perf_counter()
         instances = Segmenter.from_pretrained()(frame.rgb) if use_det else _gt_instances(sample, scene)
         t_seg = time.perf_counter() - t0 if use_det else 0.0
@@ -195,7 +198,7 @@ def _pass(
         result = pipe(
             frame,
             instances=instances,
-            depth_m=None if use_depth else sample.depth_gt_m,
+            depth_m=sample.depth_gt_m if oracle else None,
             liquids=_liquids(instances, sample),
         )
     result.notes[:0] = notes

@@ -17,7 +17,7 @@ from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.errors import InputError
 from transgrasp.core.frame import RGBDFrame
 from transgrasp.core.instances import Instances
-from transgrasp.core.io import cv2, read_depth, read_graspnet_factor_depth, read_rgb
+from transgrasp.core.io import cv2, imread_checked, load_npy, read_depth, read_graspnet_factor_depth, read_rgb
 from transgrasp.core.transform import RigidTransform
 
 __all__ = ["capture_realsense", "instances_from_id_image", "load_frame", "load_intrinsics_for", "load_transform"]
@@ -57,17 +57,18 @@ def load_transform(path: str | Path, from_frame: str = "cam", to_frame: str = "b
     suffix = path.suffix.lower()
     try:
         if suffix == ".npy":
-            T = np.load(path, allow_pickle=False)
+            T = load_npy(path, "transform")  # raises its own InputError
         elif suffix == ".json":
             data = json.loads(path.read_text())
-            T = np.asarray(data["matrix"] if isinstance(data, dict) else data, dtype=float)
+            T = data["matrix"] if isinstance(data, dict) else data
         else:
             T = np.loadtxt(path, dtype=float)
-    except (ValueError, KeyError, json.JSONDecodeError) as exc:
-        raise InputError(f"{path}: cannot read a 4x4 matrix ({exc})") from exc
-    return RigidTransform.from_matrix(
-        np.asarray(T, dtype=float).reshape(4, 4) if np.size(T) == 16 else T, from_frame, to_frame
-    )
+        T = np.asarray(T, dtype=float)
+    except InputError:
+        raise
+    except (ValueError, TypeError, KeyError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read a 4x4 matrix ({exc}); write 16 numbers, row-major") from exc
+    return RigidTransform.from_matrix(T.reshape(4, 4) if T.size == 16 else T, from_frame, to_frame)
 
 
 def instances_from_id_image(path: str | Path, shape: tuple[int, int]) -> Instances:
@@ -75,16 +76,21 @@ def instances_from_id_image(path: str | Path, shape: tuple[int, int]) -> Instanc
     path = Path(path)
     if not path.is_file():
         raise InputError(f"mask file not found: {path}")
-    ids = cv2().imread(str(path), cv2().IMREAD_UNCHANGED)
-    if ids is None:
-        raise InputError(f"{path}: cannot decode the instance-id image")
+    ids = imread_checked(path, cv2().IMREAD_UNCHANGED, "an instance-id image")
     if ids.ndim == 3:
         raise InputError(
             f"{path}: an instance-id image must be single-channel (8 or 16 bit), got {ids.shape[2]} channels"
         )
+    if ids.dtype.kind not in "iu":
+        raise InputError(f"{path}: instance ids must be integers (8 or 16 bit), got {ids.dtype}")
     if ids.shape != shape:
         raise InputError(f"{path} is {ids.shape[1]}x{ids.shape[0]} but the frame is {shape[1]}x{shape[0]}")
     values = [int(v) for v in np.unique(ids) if v != 0]
+    if not values:
+        raise InputError(
+            f"{path} holds no instance (every pixel is 0 = background); give each object its own id 1, 2, ... "
+            "or drop --masks to use the detector"
+        )
     masks = np.stack([ids == v for v in values]) if values else np.zeros((0, *shape), bool)
     from transgrasp.datasets import instances_from_masks
 
@@ -109,11 +115,16 @@ def load_frame(
     notes: list[str] = []
     rgb = read_rgb(rgb_path)
     intr_path = Path(intrinsics_path)
+    factor_depth = None
     if depth_scale is None and depth_unit is None and intr_path.suffix.lower() == ".mat":
-        depth_scale = read_graspnet_factor_depth(intr_path)
-        notes.append(f"depth scale {depth_scale:g} units/m from {intr_path.name} (factor_depth)")
+        factor_depth = read_graspnet_factor_depth(intr_path)
+        notes.append(f"depth scale {factor_depth:g} units/m from {intr_path.name} (factor_depth)")
     depth = read_depth(
-        depth_path, depth_scale=depth_scale, depth_unit=depth_unit, nonfinite="zero" if nan_as_missing else "raise"
+        depth_path,
+        depth_scale=depth_scale,
+        depth_unit=depth_unit,
+        nonfinite="zero" if nan_as_missing else "raise",
+        integer_scale=factor_depth,
     )
     if depth.shape != rgb.shape[:2]:
         raise InputError(

@@ -238,3 +238,19 @@ def test_lying_cylinder_is_fitted_lying(yaw_deg):
     assert abs(fit.body_radius_m - r) < 2e-3
     best = fit_object_model(mask, K_D435, plane)
     assert isinstance(best, RevolutionModel) and best.pose == "lying"
+
+
+def test_volume_centroid_hand_computed():
+    axis = np.array([0.0, 0.0, 1.0])
+    cyl = RevolutionModel(axis=axis, foot=np.zeros(3), heights_m=np.array([0.0, 0.1]), radii_m=np.array([0.03, 0.03]))
+    np.testing.assert_allclose(cyl.volume_centroid(), [0, 0, 0.05], atol=1e-12)
+    # a cone of height H with its base down: the centroid is H/4 above the base
+    cone = RevolutionModel(axis=axis, foot=np.zeros(3), heights_m=np.array([0.0, 0.08]), radii_m=np.array([0.04, 0.0]))
+    np.testing.assert_allclose(cone.volume_centroid(), [0, 0, 0.02], atol=1e-12)
+    # cylinder 0.1 m + cone 0.03 m on top (the hull over an unseen top): (V1 z1 + V2 z2) / (V1 + V2)
+    hull = RevolutionModel(axis=axis, foot=np.zeros(3), heights_m=np.array([0.0, 0.1, 0.13]),
+                           radii_m=np.array([0.03, 0.03, 0.0]))
+    v1, v2 = np.pi * 0.03**2 * 0.1, np.pi * 0.03**2 * 0.03 / 3
+    expected = (v1 * 0.05 + v2 * (0.1 + 0.03 / 4)) / (v1 + v2)
+    assert hull.volume_centroid()[2] == pytest.approx(expected, abs=1e-12)
+    assert hull.to_geometry().centroid[2] == pytest.approx(expected, abs=1e-12)

@@ -25,10 +25,14 @@ def run(args: argparse.Namespace) -> int:
 
     from transgrasp.bench import run_bench
     from transgrasp.core.errors import InputError
-    from transgrasp.core.io import atomic_save_json
+    from transgrasp.core.io import atomic_save_json, check_output_path, ensure_output_dir
 
     if args.frames < 1 or args.repeats < 1:
         raise InputError("--frames and --repeats must be at least 1")
+    if args.threads is not None and args.threads < 1:
+        raise InputError(f"--threads must be at least 1 (or left out for torch's choice), got {args.threads}")
+    ensure_output_dir(args.out.parent)
+    check_output_path(args.out)
     console = Console()
     with console.status("generating frames and timing the pipeline"):
         result = run_bench(
@@ -39,7 +43,6 @@ def run(args: argparse.Namespace) -> int:
             det_weights=args.det_weights,
             depth_weights=args.depth_weights,
         )
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     atomic_save_json(args.out, result)
     t = Table(title=f"pipeline latency, {result['frames']} frames x {result['repeats']} (s)")
     t.add_column("stage")

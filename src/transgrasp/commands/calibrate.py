@@ -32,9 +32,10 @@ def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    from transgrasp.core.io import atomic_save_json
+    from transgrasp.core.io import atomic_save_json, check_output_path
     from transgrasp.grasp.calibration import calibrate, read_labels
 
+    check_output_path(args.out)
     labels = read_labels(args.labels)
     result = calibrate(labels, method=args.method, heldout_fraction=args.heldout, seed=args.seed)
     result["labels"] = str(args.labels)

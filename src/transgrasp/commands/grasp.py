@@ -3,7 +3,8 @@
 Reads PNG/JPG colour, 16-bit PNG / EXR / NPY depth and intrinsics as yaml/json/npy/mat
 (the ClearGrasp, TransCG and GraspNet-1Billion layouts work unchanged) and writes into
 ``--out``: ``result.json``, ``grasps.npy`` (graspnetAPI layout, score = S_final),
-``depth_completed.png`` (16-bit, metres x ``depth_scale`` given in result.json),
+``depth_completed.png`` (16-bit, metres x ``depth_scale`` given in result.json), ``depth_source.png``
+(8-bit: 0 missing, 1 measured, 2 object model, 3 completed by the network/classical fill),
 ``instances.png`` (16-bit instance ids matching ``objects``), ``report.png`` and ``report.html``.
 A refusal is a normal outcome (exit code 0, ``status: refused`` with reasons); malformed
 input is an error (exit code 2).
@@ -49,9 +50,21 @@ def register(sub: Any) -> None:
     stage = p.add_argument_group("stages")
     stage.add_argument(
         "--depth-source",
-        choices=("network", "classical", "raw"),
-        default="network",
-        help="depth completion: the network (default), the classical fill, or the raw sensor depth",
+        choices=("model", "network", "classical", "raw"),
+        default="model",
+        help="depth: 'model' (default) renders each object's one-view model and fills what no model explains with "
+        "--depth-fallback; or the network, the classical fill, or the raw sensor depth",
+    )
+    stage.add_argument(
+        "--depth-fallback",
+        choices=("classical", "network", "raw"),
+        default="classical",
+        help="with --depth-source model: how pixels no model explains are completed (default classical)",
+    )
+    stage.add_argument(
+        "--no-model",
+        action="store_true",
+        help="plan on the per-pixel depth only (no one-view object models): the ablation of the model stage",
     )
     stage.add_argument("--det-weights", type=Path, help="detector run/weights (default: shipped)")
     stage.add_argument("--depth-weights", type=Path, help="depth run/weights (default: shipped)")
@@ -74,12 +87,19 @@ def run(args: argparse.Namespace) -> int:
 
     from transgrasp.core.config import apply_overrides, load_yaml
     from transgrasp.core.errors import InputError
+    from transgrasp.core.io import check_output_path, ensure_output_dir
     from transgrasp.frame_io import capture_realsense, instances_from_id_image, load_frame, load_transform
     from transgrasp.pipeline import Pipeline, PipelineConfig
     from transgrasp.results import write_outputs
 
     console = Console()
     notes: list[str] = []
+    check_output_path(args.out, folder=True)
+    if args.target is not None and args.target < 1:
+        raise InputError(f"--target is a 1-based instance id (as in instances.png), got {args.target}")
+    for flag, weights in (("--det-weights", args.det_weights), ("--depth-weights", args.depth_weights)):
+        if weights is not None and not weights.exists():
+            raise InputError(f"{flag} {weights} not found; give a run folder or .safetensors (or omit it: shipped)")
     if args.realsense:
         if args.rgb or args.depth or args.intrinsics:
             raise InputError("give either --realsense or --rgb/--depth/--intrinsics, not both")
@@ -103,13 +123,21 @@ def run(args: argparse.Namespace) -> int:
         )
     cfg = load_yaml(PipelineConfig, args.config) if args.config else PipelineConfig()
     cfg.depth = args.depth_source
+    cfg.depth_fallback = args.depth_fallback
+    if args.no_model:
+        cfg.object_model = "off"
     instances = None
     if args.masks:
         cfg.segmentation = "given"
         instances = instances_from_id_image(args.masks, frame.shape)
+        if args.target is not None and args.target > len(instances):
+            raise InputError(
+                f"--target {args.target}: {args.masks} holds {len(instances)} instance(s), ids 1..{len(instances)}"
+            )
     cfg = apply_overrides(cfg, args.overrides)
-    args.out.mkdir(parents=True, exist_ok=True)
-    with console.status("loading models" if cfg.segmentation == "network" or cfg.depth == "network" else "starting"):
+    ensure_output_dir(args.out)
+    with console.status("loading models" if cfg.segmentation == "network" or cfg.depth_stage() == "network"
+                        else "starting"):
         pipe = Pipeline.from_pretrained(args.det_weights, args.depth_weights, config=cfg)
     with console.status("running the pipeline"):
         target = None if args.target is None else args.target - 1

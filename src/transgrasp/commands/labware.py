@@ -57,6 +57,10 @@ def catalogue_rows(liquid_density_kg_m3: float = 1000.0) -> list[dict[str, Any]]
 def run(args: argparse.Namespace) -> int:
     if not args.list and args.render is None:
         raise InputError("nothing to do: pass --list and/or --render OUT.png")
+    if args.render is not None:
+        from transgrasp.core.io import check_output_path
+
+        check_output_path(args.render, flag="--render")  # before drawing
     if args.list:
         from rich.console import Console
         from rich.table import Table

@@ -45,19 +45,23 @@ def register(subparsers: Any) -> None:
 
 def load_matrix(path: Path) -> np.ndarray:
     """A 4x4 homogeneous matrix from .npy, .txt/.csv (whitespace or commas) or .json (``{"matrix": ...}`` or a list)."""
+    from transgrasp.core.io import load_npy
+
     if not path.is_file():
         raise InputError(f"transform file not found: {path}")
     try:
         if path.suffix == ".npy":
-            T = np.load(path, allow_pickle=False)
+            T = load_npy(path, "transform")
         elif path.suffix == ".json":
             data = json.loads(path.read_text())
-            T = np.asarray(data["matrix"] if isinstance(data, dict) else data, dtype=float)
+            T = data["matrix"] if isinstance(data, dict) else data
         else:
             T = np.loadtxt(path, delimiter="," if path.suffix == ".csv" else None)
-    except (ValueError, KeyError, json.JSONDecodeError) as exc:
+        T = np.asarray(T, dtype=float)
+    except InputError:
+        raise
+    except (ValueError, TypeError, KeyError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: cannot read a 4x4 matrix ({exc}); write 16 numbers, row-major") from exc
-    T = np.asarray(T, dtype=float)
     if T.shape != (4, 4):
         raise InputError(f"{path}: expected a 4x4 matrix, got shape {T.shape}")
     return T
@@ -66,11 +70,14 @@ def load_matrix(path: Path) -> np.ndarray:
 def run(args: argparse.Namespace) -> int:
     from transgrasp.core.config import apply_overrides, load_yaml, save_yaml
     from transgrasp.core.grasp import Grasp, GraspGroup
-    from transgrasp.core.io import atomic_path, atomic_save_json
+    from transgrasp.core.io import atomic_path, atomic_save_json, check_output_path, ensure_output_dir
     from transgrasp.core.transform import RigidTransform
     from transgrasp.execution import ExecutionConfig, base_grasp, plan_pick_and_place
     from transgrasp.execution.figures import plot_plan_timeline
 
+    check_output_path(args.out, folder=True)
+    if not np.isfinite(args.dt) or args.dt <= 0:
+        raise InputError(f"--dt must be a positive step in seconds (e.g. 0.002), got {args.dt}")
     cfg = load_yaml(ExecutionConfig, args.config) if args.config else ExecutionConfig()
     cfg = apply_overrides(cfg, args.overrides)
     grasps = GraspGroup.from_npy(args.grasps, frame=args.frame)
@@ -97,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     plan = plan_pick_and_place(T_base_grasp, cfg, profile=args.profile, grasp_depth_m=grasp.depth,
                                vessel=vessel, fill=args.fill)
 
-    args.out.mkdir(parents=True, exist_ok=True)
+    ensure_output_dir(args.out)
     result = plan.to_dict()
     result["grasp"] = {"file": str(args.grasps), "index": args.index, "width_m": grasp.width, "score": grasp.score}
     atomic_save_json(args.out / "plan.json", result)

@@ -16,7 +16,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from transgrasp.core.io import check_output_path
     from transgrasp.synth.montage import montage
 
+    if args.out is not None:
+        check_output_path(args.out)
     print(montage(args.dir, args.sample, args.out))
     return 0

@@ -39,7 +39,8 @@ def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    from transgrasp.core.io import atomic_save_json
+    from transgrasp.core.errors import InputError
+    from transgrasp.core.io import atomic_save_json, check_output_path
     from transgrasp.execution.slosh import (
         max_safe_acceleration,
         slosh_natural_frequency,
@@ -49,6 +50,10 @@ def run(args: argparse.Namespace) -> int:
     )
     from transgrasp.labware import make_vessel
 
+    if args.json is not None:
+        check_output_path(args.json, flag="--json")
+    if not math.isfinite(args.distance) or args.distance <= 0:
+        raise InputError(f"--distance must be a positive transport length in metres, got {args.distance}")
     kw = dict(distance_m=args.distance, max_velocity_mps=args.velocity, max_jerk_mps3=args.jerk,
               profile=args.profile, damping_ratio=args.damping)
     rows = []

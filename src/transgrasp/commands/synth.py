@@ -50,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
 
     from transgrasp.core.config import apply_overrides, load_yaml
     from transgrasp.core.errors import InputError
+    from transgrasp.core.io import check_output_path
     from transgrasp.synth.camera import parse_resolution
     from transgrasp.synth.config import SynthConfig
     from transgrasp.synth.runner import merge_datasets, parse_shard, run_synth, shard_indices
@@ -73,6 +74,11 @@ def run(args: argparse.Namespace) -> int:
         cfg.render.variant = args.variant
     if args.scenes < 1:
         raise InputError(f"--scenes must be a positive integer, got {args.scenes}")
+    if args.workers < 1:
+        raise InputError(f"--workers must be a positive integer, got {args.workers}")
+    if cfg.render.spp < 1:
+        raise InputError(f"--spp (render.spp) must be a positive integer, got {cfg.render.spp}")
+    check_output_path(args.out, folder=True)  # before the progress bar starts
     total = len(shard_indices(args.scenes, shard))
     columns = (TextColumn("[bold]synth[/] {task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("{task.fields[last]}"), TimeElapsedColumn(), TimeRemainingColumn())

@@ -116,11 +116,19 @@ def _progress() -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    import math
+
     from transgrasp.core.config import to_dict
-    from transgrasp.core.io import atomic_save_json
+    from transgrasp.core.io import atomic_save_json, check_output_path, ensure_output_dir
 
     if args.trials < 1:
         raise InputError(f"--trials must be >= 1, got {args.trials}")
+    if args.label_candidates < 0:
+        raise InputError(f"--label-candidates must be >= 0 (0 = off), got {args.label_candidates}")
+    for flag, value in (("--accel", args.accel), ("--velocity", args.velocity)):
+        if not math.isfinite(value) or value <= 0:
+            raise InputError(f"{flag} must be a positive number, got {value}")
+    check_output_path(args.out, folder=True)
     cfg = _load_config(args.config)
     if args.overrides:
         from transgrasp.core.config import apply_overrides
@@ -132,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
         from transgrasp.sim.campaign import completer_for
 
         completer_for(cfg.completion_weights)  # fail before generating any scene when no weights are there
-    args.out.mkdir(parents=True, exist_ok=True)
+    ensure_output_dir(args.out)
     if args.liquid:
         return _run_liquid(args, cfg)
     if args.label_candidates:

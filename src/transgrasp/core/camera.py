@@ -18,7 +18,10 @@ import numpy as np
 
 from transgrasp.core.errors import InputError
 
-__all__ = ["CameraIntrinsics", "D435_COLOR_640x480"]
+__all__ = ["MAX_IMAGE_SIDE_PX", "CameraIntrinsics", "D435_COLOR_640x480"]
+
+#: No camera image is wider or taller than this (16-bit PNG's limit); a larger size is a wrong number.
+MAX_IMAGE_SIDE_PX = 65535
 
 
 @dataclass(frozen=True)
@@ -40,7 +43,12 @@ class CameraIntrinsics:
 
     def __post_init__(self) -> None:
         for name in ("fx", "fy", "cx", "cy"):
-            value = float(getattr(self, name))
+            try:
+                value = float(getattr(self, name))
+            except (TypeError, ValueError) as exc:
+                raise InputError(
+                    f"CameraIntrinsics.{name} must be a number of pixels, got {getattr(self, name)!r}"
+                ) from exc
             if not np.isfinite(value):
                 raise InputError(f"CameraIntrinsics.{name} is {value}; intrinsics must be finite numbers")
             object.__setattr__(self, name, value)
@@ -48,8 +56,15 @@ class CameraIntrinsics:
             raise InputError(f"CameraIntrinsics focal lengths must be positive pixels, got fx={self.fx}, fy={self.fy}")
         for name in ("width", "height"):
             value = getattr(self, name)
-            if int(value) != value or int(value) <= 0:
-                raise InputError(f"CameraIntrinsics.{name} must be a positive integer, got {value!r}")
+            try:
+                ok = not isinstance(value, bool) and int(value) == value and 0 < int(value) <= MAX_IMAGE_SIDE_PX
+            except (TypeError, ValueError, OverflowError):
+                ok = False
+            if not ok:
+                raise InputError(
+                    f"CameraIntrinsics.{name} must be a positive integer of pixels (at most {MAX_IMAGE_SIDE_PX}), "
+                    f"got {value!r}"
+                )
             object.__setattr__(self, name, int(value))
 
     # ------------------------------------------------------------------ views
@@ -89,7 +104,10 @@ class CameraIntrinsics:
     @classmethod
     def from_K(cls, K: np.ndarray, width: int, height: int) -> CameraIntrinsics:
         """From a 3x3 camera matrix (skew must be 0)."""
-        K = np.asarray(K, dtype=np.float64)
+        try:
+            K = np.asarray(K, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"camera matrix K must be a 3x3 array of numbers, got {str(K)[:80]!r}") from exc
         if K.shape != (3, 3):
             raise InputError(f"camera matrix K must be 3x3, got shape {K.shape}")
         if abs(K[0, 1]) > 1e-9 or abs(K[2, 2] - 1.0) > 1e-9 or np.any(np.abs(K[2, :2]) > 1e-9):
@@ -109,7 +127,10 @@ class CameraIntrinsics:
         import yaml
 
         path = _existing(path)
-        data = yaml.safe_load(path.read_text())
+        try:
+            data = yaml.safe_load(path.read_text())
+        except (yaml.YAMLError, UnicodeDecodeError) as exc:
+            raise InputError(f"{path}: not a readable YAML file ({' '.join(str(exc).split())})") from exc
         if not isinstance(data, dict):
             raise InputError(f"{path}: expected a YAML mapping with fx, fy, cx, cy")
         return cls._from_mapping(data, path, width, height)
@@ -120,7 +141,7 @@ class CameraIntrinsics:
         path = _existing(path)
         try:
             data = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise InputError(f"{path}: not valid JSON ({exc})") from exc
         if isinstance(data, dict) and "intrinsics" in data and isinstance(data["intrinsics"], dict):
             data = data["intrinsics"]  # our dataset meta.json
@@ -131,20 +152,17 @@ class CameraIntrinsics:
     @classmethod
     def from_transcg_npy(cls, path: str | Path, width: int = 1280, height: int = 720) -> CameraIntrinsics:
         """TransCG ``camIntrinsics-D435.npy`` / ``-L515.npy``: a 3x3 K at 1280x720."""
+        from transgrasp.core.io import load_npy  # core.io imports this module
+
         path = _existing(path)
-        K = np.load(path, allow_pickle=False)
-        return cls.from_K(K, width, height)
+        return cls.from_K(load_npy(path, "intrinsics"), width, height)
 
     @classmethod
     def from_graspnet_meta(cls, path: str | Path, width: int = 1280, height: int = 720) -> CameraIntrinsics:
         """GraspNet-1Billion ``meta/*.mat`` (``intrinsic_matrix``; images are 1280x720)."""
-        from scipy.io import loadmat
+        from transgrasp.core.matfile import load_mat
 
-        path = _existing(path)
-        try:
-            meta = loadmat(str(path))
-        except Exception as exc:  # scipy raises several types for a bad file
-            raise InputError(f"{path}: cannot read as a MATLAB .mat file ({exc})") from exc
+        meta = load_mat(_existing(path))
         if "intrinsic_matrix" not in meta:
             raise InputError(
                 f"{path}: no 'intrinsic_matrix' entry (keys: {sorted(k for k in meta if not k.startswith('__'))})"
@@ -176,17 +194,21 @@ class CameraIntrinsics:
     def _from_mapping(cls, data: dict[str, Any], path: Path, width: int | None, height: int | None) -> CameraIntrinsics:
         K = data.get("K", data.get("intrinsic_matrix", data.get("camera_matrix")))
         if isinstance(K, dict) and "data" in K:  # ROS camera_info yaml
-            K = np.asarray(K["data"], dtype=float).reshape(3, 3)
+            K = K["data"]
         w = _first(data, ("width", "image_width", "xres", "img_width", "w"))
         h = _first(data, ("height", "image_height", "yres", "img_height", "h"))
         # The file's own size is the size its numbers belong to; a different size the
         # caller asks for is reached by rescaling below.
-        file_w = int(w) if w is not None else width
-        file_h = int(h) if h is not None else height
+        file_w = w if w is not None else width
+        file_h = h if h is not None else height
         if file_w is None or file_h is None:
             raise InputError(f"{path}: the file gives no image size; pass width and height of the image it belongs to")
         if K is not None:
-            intr = cls.from_K(np.asarray(K, dtype=float).reshape(3, 3), file_w, file_h)
+            try:
+                K = np.asarray(K, dtype=float).reshape(3, 3)
+            except (TypeError, ValueError) as exc:
+                raise InputError(f"{path}: K must hold 9 numbers (a 3x3 camera matrix), got {str(K)[:80]!r}") from exc
+            intr = cls.from_K(K, file_w, file_h)
         else:
             missing = [k for k in ("fx", "fy", "cx", "cy") if k not in data]
             if missing:

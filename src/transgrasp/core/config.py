@@ -9,6 +9,7 @@ from a nested mapping and rejects unknown keys with the list of valid ones;
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from pathlib import Path
@@ -80,7 +81,13 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise InputError(f"config {where}: expected a number, got {value!r}")
-        return float(value)
+        try:
+            number = float(value)
+        except OverflowError:
+            number = math.inf
+        if not math.isfinite(number):
+            raise InputError(f"config {where}: expected a finite number, got {value!r}")
+        return number
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise InputError(f"config {where}: expected an integer, got {value!r}")
@@ -94,6 +101,8 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
             raise InputError(f"config {where}: expected a string, got {value!r}")
         return value
     if tp is Path:
+        if not isinstance(value, (str, Path)):
+            raise InputError(f"config {where}: expected a path, got {value!r}")
         return Path(value)
     return value
 
@@ -102,9 +111,11 @@ def from_dict(cls: type[C], data: dict[str, Any], _where: str = "") -> C:
     """Build dataclass ``cls`` from a nested mapping, checking keys and types."""
     if not (dataclasses.is_dataclass(cls) and isinstance(cls, type)):
         raise InputError(f"{cls} is not a dataclass type")
+    if not isinstance(data, dict):
+        raise InputError(f"config {_where or cls.__name__}: expected a mapping, got {type(data).__name__}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    unknown = sorted(set(data) - set(fields))
+    unknown = sorted(str(k) for k in set(data) - set(fields))
     if unknown:
         raise InputError(f"config {_where or cls.__name__}: unknown key(s) {unknown}; valid keys are {sorted(fields)}")
     kwargs = {}
@@ -122,8 +133,9 @@ def read_yaml_mapping(path: str | Path) -> dict[str, Any]:
         raise InputError(f"config file not found: {path}")
     try:
         data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise InputError(f"{path}: invalid YAML ({exc})") from exc
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        reason = " ".join(str(exc).split())
+        raise InputError(f"{path}: invalid YAML ({reason}); fix the file or start from one in configs/") from exc
     if not isinstance(data, dict):
         raise InputError(f"{path}: a config file must be a YAML mapping")
     return data
@@ -168,16 +180,24 @@ def apply_overrides(cfg: C, overrides: list[str]) -> C:
 
     data = to_dict(cfg)
     for item in overrides:
-        if "=" not in item:
+        if not isinstance(item, str) or "=" not in item:
             raise InputError(f"override {item!r} must look like key.sub=value")
         key, raw = item.split("=", 1)
         node = data
-        parts = key.split(".")
+        parts = key.strip().split(".")
         for p in parts[:-1]:
             if not isinstance(node, dict) or p not in node:
                 raise InputError(f"override {item!r}: no config section {p!r}")
             node = node[p]
+        if not isinstance(node, dict):
+            raise InputError(f"override {item!r}: {'.'.join(parts[:-1])} is a value, not a config section")
         if parts[-1] not in node:
             raise InputError(f"override {item!r}: no key {parts[-1]!r}; valid: {sorted(node)}")
-        node[parts[-1]] = yaml.safe_load(raw)
+        try:
+            node[parts[-1]] = yaml.safe_load(raw)
+        except yaml.YAMLError as exc:
+            raise InputError(
+                f"override {item!r}: the value is not valid YAML ({' '.join(str(exc).split())}); quote strings, "
+                "write lists as [1, 2]"
+            ) from exc
     return from_dict(type(cfg), data)

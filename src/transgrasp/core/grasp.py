@@ -161,14 +161,13 @@ class GraspGroup:
     @classmethod
     def from_npy(cls, path: str | Path, frame: str = "cam") -> GraspGroup:
         """Load a graspnetAPI ``.npy`` (an (N, 17) float array; no pickles)."""
-        path = Path(path)
-        if not path.is_file():
-            raise InputError(f"grasp file not found: {path}")
+        from transgrasp.core.io import load_npy
+
+        arr = load_npy(path, "grasp")
         try:
-            arr = np.load(path, allow_pickle=False)
-        except ValueError as exc:
-            raise InputError(f"{path}: not a plain numeric .npy array ({exc})") from exc
-        return cls(arr, frame)
+            return cls(arr, frame)
+        except InputError as exc:
+            raise InputError(f"{path}: {exc}") from exc
 
     def save_npy(self, path: str | Path) -> None:
         """Write the (N, 17) array as graspnetAPI does (float64 unless the source was float32)."""

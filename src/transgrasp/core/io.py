@@ -27,6 +27,7 @@ import numpy as np
 
 from transgrasp.core.errors import InputError
 from transgrasp.core.frame import validate_depth_m, validate_rgb
+from transgrasp.core.matfile import load_mat
 
 __all__ = [
     "atomic_path",
@@ -34,9 +35,14 @@ __all__ = [
     "atomic_save_npy",
     "atomic_write_bytes",
     "atomic_write_text",
+    "check_output_path",
     "cv2",
     "depth_from_uint16",
     "depth_to_uint16",
+    "ensure_output_dir",
+    "imread_checked",
+    "load_mat",
+    "load_npy",
     "read_depth",
     "read_depth_exr",
     "read_depth_png",
@@ -69,9 +75,11 @@ def atomic_path(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
     path = Path(path)
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
-        raise InputError(f"output folder does not exist: {parent}")
+        raise InputError(f"output folder does not exist: {parent}; create it or choose another output path")
     if not os.access(parent, os.W_OK):
-        raise InputError(f"output folder is not writable: {parent}")
+        raise InputError(f"output folder is not writable: {parent}; choose another output path or fix its permissions")
+    if path.is_dir():
+        raise InputError(f"output {path} is a folder; give a file path (e.g. inside that folder)")
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix or path.suffix, dir=parent)
     os.close(fd)
     tmp_path = Path(tmp)
@@ -81,6 +89,71 @@ def atomic_path(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+
+
+def check_output_path(path: str | Path, *, folder: bool = False, flag: str = "--out") -> Path:
+    """Fail before any work when ``path`` cannot be written; creates nothing.
+
+    ``folder=False``: ``path`` is a file whose folder must exist (writers do not create it);
+    ``folder=True``: ``path`` is a folder, created later (with its parents) by :func:`ensure_output_dir`.
+    Writability is tested by opening a temporary file in the nearest existing folder, so a
+    read-only file system or a pseudo file system (``/proc``) is caught even when running as root.
+
+    Raises:
+        InputError: naming ``flag`` and the fix.
+    """
+    path = Path(path)
+    if folder and path.exists() and not path.is_dir():
+        raise InputError(f"{flag} {path} exists and is not a folder; choose a folder path")
+    if not folder and path.is_dir():
+        raise InputError(f"{flag} {path} is a folder; give a file path, e.g. {path / 'result.json'}")
+    if folder:
+        anchor = path
+        while not anchor.exists() and anchor != anchor.parent:
+            anchor = anchor.parent
+    else:
+        anchor = path.parent if str(path.parent) else Path(".")
+        if not anchor.exists():
+            raise InputError(f"{flag} {path}: folder {anchor} does not exist; create it or choose another path")
+    if not anchor.is_dir():
+        raise InputError(f"{flag} {path}: {anchor} is a file, not a folder; choose another path")
+    try:
+        with tempfile.TemporaryFile(dir=anchor):
+            pass
+    except OSError as exc:
+        raise InputError(
+            f"{flag} {path}: cannot write in {anchor} ({exc.strerror}); choose a writable location"
+        ) from exc
+    return path
+
+
+def ensure_output_dir(path: str | Path, flag: str = "--out") -> Path:
+    """Create the output folder ``path`` (and its parents) after :func:`check_output_path` accepts it."""
+    path = check_output_path(path, folder=True, flag=flag)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create {flag} folder {path}: {exc.strerror}; choose a writable location") from exc
+    return path
+
+
+def load_npy(path: str | Path, what: str = "array") -> np.ndarray:
+    """A plain numeric ``.npy`` array (no pickles); a missing, truncated or foreign file raises :class:`InputError`."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{what} file not found: {path}")
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except Exception as exc:  # a corrupt header reaches numpy's parser: ValueError, SyntaxError, TokenError, ...
+        raise InputError(
+            f"{path}: not a readable .npy array ({type(exc).__name__}: {exc}); a plain numeric array is expected: "
+            "write it with numpy.save"
+        ) from exc
+    if not isinstance(arr, np.ndarray):  # an .npz archive under a .npy name
+        raise InputError(f"{path}: an .npz archive, not an .npy array; save one array with numpy.save")
+    if arr.dtype.kind not in "iuf":
+        raise InputError(f"{path}: {what} must be numeric, got dtype {arr.dtype}")
+    return arr
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
@@ -118,21 +191,56 @@ def atomic_save_npy(path: str | Path, array: np.ndarray) -> None:
 
 
 # ------------------------------------------------------------------- images
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _check_png_chunks(path: Path, what: str) -> None:
+    """A PNG whose chunk lengths run past the end of the file is corrupt: say so before OpenCV tries.
+
+    (OpenCV allocates what a corrupt length claims — gigabytes, for seconds — before it fails.)
+    """
+    with path.open("rb") as fh:
+        if fh.read(8) != _PNG_SIGNATURE:
+            return
+        size = path.stat().st_size
+        pos = 8
+        while pos + 12 <= size:
+            fh.seek(pos)
+            length = int.from_bytes(fh.read(4), "big")
+            if pos + 12 + length > size:
+                raise InputError(f"{path}: cannot decode as {what} (truncated or corrupt PNG)")
+            pos += 12 + length
+
+
 def read_rgb(path: str | Path) -> np.ndarray:
     """Read PNG/JPG as (H, W, 3) uint8 RGB (alpha dropped, grey stacked, 16-bit scaled)."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"image file not found: {path}")
-    img = cv2().imread(str(path), cv2().IMREAD_UNCHANGED)
-    if img is None:
-        raise InputError(f"{path}: cannot decode as an image (is it a PNG/JPG?)")
+    img = imread_checked(path, cv2().IMREAD_UNCHANGED, "a colour image (is it a PNG/JPG?)")
+    if img.dtype not in (np.uint8, np.uint16):
+        raise InputError(f"{path}: a colour image must be 8- or 16-bit, got {img.dtype}; save it as an 8-bit PNG/JPG")
     if img.dtype == np.uint16:
         img = (img / 257.0).round().astype(np.uint8)
     if img.ndim == 2:
         img = np.repeat(img[..., None], 3, axis=2)
-    elif img.shape[2] == 4:
+    elif img.ndim == 3 and img.shape[2] == 4:
         img = img[..., :3]
+    if img.ndim != 3 or img.shape[2] != 3:
+        raise InputError(f"{path}: a colour image must have 1, 3 or 4 channels, got shape {img.shape}")
     return np.ascontiguousarray(img[..., ::-1])
+
+
+def imread_checked(path: Path, flags: int, what: str) -> np.ndarray:
+    """OpenCV's imread with every failure (undecodable, truncated, too large) as an :class:`InputError`."""
+    _check_png_chunks(path, what)
+    try:
+        img = cv2().imread(str(path), flags)
+    except cv2().error as exc:
+        raise InputError(f"{path}: cannot decode as {what} ({str(exc).strip().splitlines()[-1]})") from exc
+    if img is None or img.size == 0:
+        raise InputError(f"{path}: cannot decode as {what}")
+    return img
 
 
 def write_rgb(path: str | Path, rgb: np.ndarray, jpeg_quality: int = 95) -> None:
@@ -155,8 +263,7 @@ def depth_to_uint16(depth_m: np.ndarray, depth_scale: float = 1000.0) -> np.ndar
         InputError: when a depth does not fit in 16 bits at this scale.
     """
     depth, _ = validate_depth_m(depth_m)
-    if depth_scale <= 0:
-        raise InputError(f"depth_scale must be positive (units per metre), got {depth_scale}")
+    _check_depth_scale(depth_scale)
     units = np.round(depth.astype(np.float64) * depth_scale)
     if units.max(initial=0) > 65535:
         raise InputError(
@@ -166,13 +273,19 @@ def depth_to_uint16(depth_m: np.ndarray, depth_scale: float = 1000.0) -> np.ndar
     return units.astype(np.uint16)
 
 
+def _check_depth_scale(depth_scale: float) -> None:
+    if not np.isfinite(depth_scale) or depth_scale <= 0:
+        raise InputError(
+            f"depth_scale must be a positive number of depth units per metre (1000 = millimetres), got {depth_scale}"
+        )
+
+
 def depth_from_uint16(raw: np.ndarray, depth_scale: float = 1000.0) -> np.ndarray:
     """uint16 units -> float32 metres (``raw / depth_scale``), 0 stays missing."""
     raw = np.asarray(raw)
-    if raw.dtype not in (np.uint16, np.uint8, np.int32, np.uint32, np.int64):
+    if raw.dtype not in (np.uint16, np.uint8, np.int16, np.int32, np.uint32, np.int64):
         raise InputError(f"raw depth must be an integer image, got {raw.dtype}")
-    if depth_scale <= 0:
-        raise InputError(f"depth_scale must be positive (units per metre), got {depth_scale}")
+    _check_depth_scale(depth_scale)
     return (raw.astype(np.float64) / depth_scale).astype(np.float32)
 
 
@@ -189,9 +302,7 @@ def read_depth_png(path: str | Path, depth_scale: float = 1000.0) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"depth file not found: {path}")
-    raw = cv2().imread(str(path), cv2().IMREAD_UNCHANGED)
-    if raw is None:
-        raise InputError(f"{path}: cannot decode as an image")
+    raw = imread_checked(path, cv2().IMREAD_UNCHANGED, "a 16-bit depth image")
     if raw.ndim != 2 or raw.dtype != np.uint16:
         raise InputError(f"{path}: a depth PNG must be single-channel 16-bit, got {raw.dtype} with shape {raw.shape}")
     return depth_from_uint16(raw, depth_scale)
@@ -204,34 +315,45 @@ def write_depth_exr(path: str | Path, depth_m: np.ndarray) -> None:
             raise InputError(f"OpenCV could not write EXR {path}")
 
 
-def read_depth_exr(path: str | Path, nonfinite: str = "zero") -> np.ndarray:
-    """Read a float EXR depth (metres; the first channel of a multi-channel file).
+def read_depth_exr(path: str | Path, nonfinite: str = "zero", units_per_m: float = 1.0) -> np.ndarray:
+    """Read a float EXR depth (the first channel of a multi-channel file) as float32 metres.
 
-    ClearGrasp EXRs mark missing depth with 0 or NaN; NaN/inf become 0 by default.
+    ClearGrasp EXRs hold metres and mark missing depth with 0 or NaN; NaN/inf become 0 by
+    default. ``units_per_m`` is what the file stores per metre (1000 for millimetres): the
+    values are converted *before* they are checked, so a millimetre EXR read with 1000 passes.
     """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"depth file not found: {path}")
-    img = cv2().imread(str(path), cv2().IMREAD_UNCHANGED | cv2().IMREAD_ANYDEPTH)
-    if img is None:
-        raise InputError(f"{path}: cannot decode as EXR")
+    img = imread_checked(path, cv2().IMREAD_UNCHANGED | cv2().IMREAD_ANYDEPTH, "an EXR depth image")
     if img.ndim == 3:
         img = img[..., 0]
-    depth, _ = validate_depth_m(img.astype(np.float32), name=str(path), nonfinite=nonfinite)  # type: ignore[arg-type]
+    if img.ndim != 2:
+        raise InputError(f"{path}: an EXR depth must be one image plane, got shape {img.shape}")
+    _check_depth_scale(units_per_m)
+    metres = (img.astype(np.float64) / units_per_m).astype(np.float32) if units_per_m != 1.0 else img.astype(np.float32)
+    depth, _ = validate_depth_m(metres, name=str(path), nonfinite=nonfinite)  # type: ignore[arg-type]
     return depth
 
 
 def read_graspnet_factor_depth(meta_path: str | Path) -> float:
     """``factor_depth`` (depth units per metre) from a GraspNet-1Billion ``meta.mat``."""
-    from scipy.io import loadmat
-
     meta_path = Path(meta_path)
     if not meta_path.is_file():
         raise InputError(f"meta file not found: {meta_path}")
-    meta = loadmat(str(meta_path))
+    meta = load_mat(meta_path)
     if "factor_depth" not in meta:
-        raise InputError(f"{meta_path}: no 'factor_depth' entry")
-    return float(np.asarray(meta["factor_depth"]).reshape(-1)[0])
+        raise InputError(f"{meta_path}: no 'factor_depth' entry; give --depth-scale (depth units per metre) instead")
+    try:
+        factor = np.asarray(meta["factor_depth"], dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{meta_path}: 'factor_depth' is not a number ({exc}); give --depth-scale instead") from exc
+    if factor.size != 1 or not np.isfinite(factor[0]) or factor[0] <= 0:
+        raise InputError(
+            f"{meta_path}: 'factor_depth' must be one positive number (depth units per metre), got "
+            f"{factor.tolist()[:4]}; give --depth-scale instead"
+        )
+    return float(factor[0])
 
 
 def read_depth(
@@ -239,12 +361,16 @@ def read_depth(
     depth_scale: float | None = None,
     depth_unit: str | None = None,
     nonfinite: str = "raise",
+    *,
+    integer_scale: float | None = None,
 ) -> np.ndarray:
-    """Read depth from PNG (16-bit), EXR or NPY as float32 metres.
+    """Read depth from PNG (16-bit), EXR or NPY as float32 metres, checked (:func:`validate_depth_m`).
 
     For integer images give ``depth_scale`` (units per metre) or ``depth_unit``
-    (``"mm"`` = 1000, ``"m"`` = 1); the default is millimetres, as RealSense,
-    TransCG and GraspNet store it. For float files ``depth_unit="mm"`` divides by 1000.
+    (``"mm"`` = 1000, ``"cm"`` = 100, ``"m"`` = 1); without either, ``integer_scale`` (e.g. a
+    GraspNet ``factor_depth``) or millimetres, as RealSense, TransCG and GraspNet store it. Float
+    files (EXR, float NPY) hold metres unless ``depth_unit`` says otherwise; ``depth_scale`` is
+    for integer images and is refused for them. Units are applied before the values are checked.
     """
     path = Path(path)
     if depth_scale is not None and depth_unit is not None:
@@ -252,25 +378,37 @@ def read_depth(
     units = {"mm": 1000.0, "m": 1.0, "cm": 100.0}
     if depth_unit is not None and depth_unit not in units:
         raise InputError(f"depth_unit must be one of {sorted(units)}, got {depth_unit!r}")
+    if nonfinite not in ("raise", "zero"):
+        raise InputError(f"nonfinite policy must be 'raise' or 'zero', got {nonfinite!r}")
+    if depth_scale is not None:
+        _check_depth_scale(depth_scale)
     suffix = path.suffix.lower()
+    if suffix not in (".exr", ".npy", ".png", ".tif", ".tiff"):
+        raise InputError(f"{path}: unknown depth format {suffix!r}; use a 16-bit .png, .exr or .npy")
+    if not path.is_file():
+        raise InputError(f"depth file not found: {path}")
+    float_units = units[depth_unit] if depth_unit else 1.0
+    integer_units = (
+        depth_scale if depth_scale is not None else units[depth_unit] if depth_unit else integer_scale or 1000.0
+    )
     if suffix == ".exr":
-        depth = read_depth_exr(path, nonfinite="zero" if nonfinite == "zero" else "raise")
-        if depth_unit is not None:
-            depth = (depth / units[depth_unit]).astype(np.float32)
-        return depth
+        if depth_scale is not None:
+            raise InputError(
+                f"{path} holds float depth: --depth-scale is for integer images; give --depth-unit mm|cm|m"
+            )
+        return read_depth_exr(path, nonfinite=nonfinite, units_per_m=float_units)
     if suffix == ".npy":
-        if not path.is_file():
-            raise InputError(f"depth file not found: {path}")
-        arr = np.load(path, allow_pickle=False)
+        arr = load_npy(path, "depth")
         if np.issubdtype(arr.dtype, np.integer):
-            return depth_from_uint16(arr, depth_scale or units.get(depth_unit or "mm", 1000.0))
-        depth, _ = validate_depth_m(
-            arr / (units[depth_unit] if depth_unit else 1.0),
-            name=str(path),
-            nonfinite=nonfinite,  # type: ignore[arg-type]
-        )
-        return depth
-    if suffix in (".png", ".tif", ".tiff"):
-        scale = depth_scale if depth_scale is not None else units[depth_unit or "mm"]
-        return read_depth_png(path, scale)
-    raise InputError(f"{path}: unknown depth format {suffix!r}; use a 16-bit .png, .exr or .npy")
+            metres = depth_from_uint16(arr, integer_units)
+        else:
+            if depth_scale is not None:
+                raise InputError(
+                    f"{path} holds float depth ({arr.dtype}): --depth-scale is for integer images; "
+                    "give --depth-unit mm|cm|m"
+                )
+            metres = arr.astype(np.float64) / float_units
+    else:
+        metres = read_depth_png(path, integer_units)
+    depth, _ = validate_depth_m(metres, name=str(path), nonfinite=nonfinite)  # type: ignore[arg-type]
+    return depth

@@ -29,6 +29,7 @@ from transgrasp.core.transform import RigidTransform
 from transgrasp.geometry.normals import knn_normals
 
 __all__ = [
+    "MAX_COORDINATE_M",
     "ObjectGeometry",
     "PointCloud",
     "axis_from_normals",
@@ -38,6 +39,11 @@ __all__ = [
     "fit_plane_ransac",
     "pca_frame",
 ]
+
+
+#: Clouds are metres in a camera, robot or world frame; a coordinate beyond this is a unit or frame error
+#: (millimetres as metres) and would overflow the fits and voxel grids downstream.
+MAX_COORDINATE_M = 1000.0
 
 
 @dataclass(frozen=True)
@@ -61,6 +67,12 @@ class PointCloud:
         if not np.all(np.isfinite(pts)):
             raise InputError(
                 f"points contain {int((~np.isfinite(pts)).any(axis=1).sum())} NaN/inf rows; drop them first"
+            )
+        reach = float(np.abs(pts).max(initial=0.0))
+        if reach > MAX_COORDINATE_M:
+            raise InputError(
+                f"points reach {reach:.3g} m, beyond {MAX_COORDINATE_M:g} m: clouds are in metres "
+                "(millimetres? divide by 1000)"
             )
         object.__setattr__(self, "points", pts)
         if self.normals is not None:
@@ -343,6 +355,7 @@ def fit_object_frame(
     else:
         cloud = PointCloud(points, normals, frame)
     pts = cloud.points
+    min_points = max(min_points, 3)  # a frame needs a spread: one point has no covariance
     if len(pts) < min_points:
         raise InputError(
             f"object cloud has {len(pts)} points, need at least {min_points}; "

@@ -81,18 +81,22 @@ def read_labels(path: str | Path) -> Labels:
     if path.suffix.lower() == ".json":
         try:
             data = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise InputError(f"{path}: invalid JSON ({exc})") from exc
         rows = data.get("rows") if isinstance(data, dict) else data
         if not isinstance(rows, list):
             raise InputError(f"{path}: expected {{'rows': [...]}} or a list of rows")
     else:
-        with path.open(newline="") as fh:
-            reader = csv.DictReader(fh)
-            missing = [c for c in ("group", *COMPONENTS[:-1], "success") if c not in (reader.fieldnames or [])]
-            if missing:
-                raise InputError(f"{path}: CSV lacks column(s) {missing}; header must be {','.join(_HEADER)}")
-            rows = list(reader)
+        try:
+            with path.open(newline="") as fh:
+                reader = csv.DictReader(fh)
+                missing = [c for c in ("group", *COMPONENTS[:-1], "success") if c not in (reader.fieldnames or [])]
+                if missing:
+                    raise InputError(f"{path}: CSV lacks column(s) {missing}; header must be {','.join(_HEADER)}")
+                rows = list(reader)
+        except (UnicodeDecodeError, csv.Error) as exc:
+            header = ",".join(_HEADER)
+            raise InputError(f"{path}: not a readable CSV text file ({exc}); header must be {header}") from exc
     if not rows:
         raise InputError(f"{path}: no labelled grasps")
     X = np.zeros((len(rows), len(COMPONENTS)))

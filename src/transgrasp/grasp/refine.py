@@ -49,7 +49,7 @@ from transgrasp.grasp.quality import (
     radial_distance,
     soft_finger_wrenches,
 )
-from transgrasp.grasp.sampler import check_object_cloud, voxel_downsample
+from transgrasp.grasp.sampler import MAX_COORDINATE_M, check_object_cloud, check_object_geometry, voxel_downsample
 
 __all__ = [
     "COMPONENTS",
@@ -343,6 +343,7 @@ def score_grasps(
     """
     cfg = cfg or RefineConfig()
     check_object_cloud(cloud)
+    check_object_geometry(geometry)
     for name, frame in (("grasps", grasps.frame), ("geometry", geometry.frame)) + (
         (("table", table.frame),) if table is not None else ()
     ):
@@ -367,6 +368,10 @@ def score_grasps(
     scene = pts if scene_points is None else np.asarray(scene_points, dtype=np.float64).reshape(-1, 3)
     if not np.all(np.isfinite(scene)):
         raise InputError("scene_points contain NaN/inf; drop invalid pixels first")
+    if np.abs(scene).max(initial=0.0) > MAX_COORDINATE_M:
+        raise InputError(
+            f"scene_points reach beyond {MAX_COORDINATE_M:g} m; they are metres (millimetres? divide by 1000)"
+        )
     if scene_points is not None and len(pts) > n_visible:
         scene = np.concatenate([scene, pts[n_visible:]])  # the modelled back of the object is an obstacle too
     if table is not None:  # the plane test covers the table; its points would only cost time

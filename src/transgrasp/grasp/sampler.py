@@ -82,6 +82,10 @@ class SamplerConfig:
     """At most this many swept poses get contacts and a raw score (a seeded random subset beyond), bounding the cost."""
     table_clearance_m: float = 0.002
     """Box corners closer than this to the table collide."""
+    align_to_table: bool = True
+    """With a table, start each approach sweep at straight down (the table's -normal made orthogonal to the closing
+    axis), so the sweep holds the exact top-down and the exactly horizontal side approaches; off: an arbitrary
+    phase per closing axis."""
     complete_by_symmetry: bool = True
     """With a surface-of-revolution ``geometry`` (``axis_method == "normals"``), sample on the visible points plus
     their 180° rotation about the axis with radial normals — the shape prior a learned 6-DoF network has of the
@@ -194,9 +198,11 @@ def sample_antipodal_grasps(
     if cfg.complete_by_symmetry and geometry is not None and geometry.axis_method == "normals":
         pts, nrm = revolution_contact_cloud(pts, np.asarray(geometry.centroid), np.asarray(geometry.axis))
     scene = pts if scene_points is None else np.asarray(scene_points, dtype=np.float64).reshape(-1, 3)
-    if not np.all(np.isfinite(scene)) or np.abs(scene).max(initial=0.0) > MAX_COORDINATE_M:
+    if not np.all(np.isfinite(scene)):
+        raise InputError("scene_points contain NaN/inf; drop invalid pixels before sampling")
+    if np.abs(scene).max(initial=0.0) > MAX_COORDINATE_M:
         raise InputError(
-            f"scene_points contain NaN/inf or coordinates beyond {MAX_COORDINATE_M:g} m; drop invalid pixels (metres)"
+            f"scene_points reach beyond {MAX_COORDINATE_M:g} m; they are metres (millimetres? divide by 1000)"
         )
     if scene_points is not None and len(pts) > n_visible:
         scene = np.concatenate([scene, pts[n_visible:]])
@@ -246,7 +252,7 @@ def sample_antipodal_grasps(
     # 4: approach sweep around each closing axis, depths
     centres = (p1 + p2) / 2
     u, v = _perpendicular_basis(d)
-    if table is not None:
+    if table is not None and cfg.align_to_table:
         # start the sweep at "straight down" (the table's -normal, made orthogonal to the closing axis): the sweep
         # then holds the exact top-down approach and, a quarter turn on, the exactly horizontal side approaches,
         # the two a lab vessel is best grasped by (an arbitrary phase leaves them up to half a step off)

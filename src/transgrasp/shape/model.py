@@ -151,12 +151,29 @@ class RevolutionModel:
         return replace(self, foot=self.foot * s, heights_m=self.heights_m * s, radii_m=self.radii_m * s,
                        scale=self.scale * s)
 
+    def volume_centroid(self) -> np.ndarray:
+        """(3,) the centroid of the solid (its centre of mass if it were uniform), on the axis.
+
+        Below mid-height for a wide foot or a narrow neck; and, unlike the mid-height, hardly moved by the
+        visual hull's cone over an unseen top (it holds little volume).
+        """
+        h, r = self.heights_m, self.radii_m
+        dh = np.diff(h)
+        a, b = r[:-1], r[1:]
+        vol = np.pi * dh / 3 * (a * a + a * b + b * b)
+        if vol.sum() <= 0:
+            return self.centre
+        # centroid height of each frustum above its base: dh (a² + 2ab + 3b²) / (4 (a² + ab + b²))
+        zc = h[:-1] + dh * (a * a + 2 * a * b + 3 * b * b) / np.maximum(4 * (a * a + a * b + b * b), 1e-18)
+        return self.foot + self.axis * float((vol * zc).sum() / vol.sum())
+
     def to_geometry(self) -> ObjectGeometry:
-        """The object frame the grasp refiner uses: axis, centre (mid-height on the axis), body radius, height."""
+        """The object frame the grasp refiner uses: axis, centroid (the solid's volume centroid, on the axis),
+        body radius, height."""
         E = orthonormal_pair(self.axis)
         d = 2 * self.max_radius_m
         return ObjectGeometry(
-            centroid=self.centre, axis=self.axis.copy(), radius=self.body_radius_m, height=self.height_m,
+            centroid=self.volume_centroid(), axis=self.axis.copy(), radius=self.body_radius_m, height=self.height_m,
             extents=np.array([self.height_m, d, d]), frame=self.frame, axis_method="model",
             circle_rms_m=float("nan"), n_points=0, cross_axes=E,
         )
@@ -170,6 +187,7 @@ class RevolutionModel:
             "axis": self.axis.tolist(),
             "foot_m": self.foot.tolist(),
             "centre_m": self.centre.tolist(),
+            "volume_centroid_m": self.volume_centroid().tolist(),
             "height_m": self.height_m,
             "body_radius_m": self.body_radius_m,
             "max_radius_m": self.max_radius_m,

@@ -46,7 +46,8 @@ def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.progress import Progress
 
-    from transgrasp.core.io import atomic_save_json
+    from transgrasp.core.errors import InputError
+    from transgrasp.core.io import atomic_save_json, check_output_path
     from transgrasp.datasets import open_dataset
     from transgrasp.datasets.split import Subset, split_dataset
     from transgrasp.depth import ClassicalCompleter, Completer
@@ -55,6 +56,9 @@ def run(args: argparse.Namespace) -> int:
 
     # a pipe or log file gets the full-width table rather than one wrapped at 80 columns
     console = Console() if sys.stdout.isatty() else Console(width=150)
+    check_output_path(args.out)
+    if args.limit < 0:
+        raise InputError(f"--limit must be >= 0 (0 = all), got {args.limit}")
     dataset = open_dataset(args.data, kind=args.kind)
     if args.split == "val":
         _, dataset = split_dataset(dataset, args.val_fraction, 0)

@@ -54,12 +54,16 @@ def run(args: argparse.Namespace) -> int:
     from rich.progress import Progress
     from rich.table import Table
 
-    from transgrasp.core.io import atomic_save_json
+    from transgrasp.core.errors import InputError
+    from transgrasp.core.io import atomic_save_json, check_output_path
     from transgrasp.datasets import open_dataset
     from transgrasp.datasets.split import split_dataset
     from transgrasp.perception import Segmenter, variant_name
     from transgrasp.training.det import TABLE_KEYS, evaluate_detector
 
+    check_output_path(args.out)
+    if args.max_images < 0:
+        raise InputError(f"--max-images must be >= 0 (0 = all), got {args.max_images}")
     dataset = open_dataset(args.data)
     runs = args.weights if args.weights else [None]
     results: dict[str, dict[str, float]] = {}

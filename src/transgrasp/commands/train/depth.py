@@ -36,14 +36,19 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from transgrasp.core.config import load_layered
+    from transgrasp.core.errors import InputError
+    from transgrasp.core.io import check_output_path
     from transgrasp.datasets import open_dataset
     from transgrasp.datasets.split import split_dataset
     from transgrasp.depth.task import DepthRunConfig, DepthTask
     from transgrasp.training import fit
 
+    check_output_path(args.out, folder=True)
     cfg = load_layered(DepthRunConfig, args.config, args.overrides or ())
     dataset = open_dataset(args.data, kind=args.kind)
     train, val = split_dataset(dataset, cfg.data.val_fraction, cfg.data.split_seed)
+    if not len(train):
+        raise InputError(f"no training samples in {args.data} (data.val_fraction={cfg.data.val_fraction} leaves none)")
     task = DepthTask(cfg, train, val if len(val) else None)
     result = fit(
         task, cfg.train, args.out, run_config=task.run_config(), resume=args.resume, init_weights=args.init,

@@ -40,11 +40,13 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from transgrasp.core.config import to_dict
     from transgrasp.core.errors import InputError
+    from transgrasp.core.io import check_output_path
     from transgrasp.datasets import open_dataset
     from transgrasp.datasets.split import split_dataset
     from transgrasp.training import fit
     from transgrasp.training.det import DetTask, load_run_config
 
+    check_output_path(args.out, folder=True)
     saved = args.out / "config.yaml"
     if args.resume and saved.is_file():
         if args.config:
@@ -63,6 +65,8 @@ def run(args: argparse.Namespace) -> int:
         train, val = split_dataset(dataset, cfg.data.val_fraction, cfg.data.split_seed)
     else:
         train, val = dataset, None
+    if not len(train):
+        raise InputError(f"no training images in {args.data} (data.val_fraction={cfg.data.val_fraction} leaves none)")
     task = DetTask(cfg, train, val if val is not None and len(val) else None, backbone_weights=backbone_weights)
     result = fit(
         task, task.config.train, args.out, run_config=to_dict(task.config), resume=args.resume,
