@@ -40,7 +40,7 @@ def test_iou_threshold_either_side(scene):
 
 def test_size_thresholds_either_side(scene):
     model, mask, _, _ = scene
-    r_lo, r_hi, _, _ = catalogue_ranges()
+    _, r_hi, _, _ = catalogue_ranges()
     limit = r_hi * (1 + CFG.size_margin)
     for r, ok in ((0.99 * limit, True), (1.01 * limit, False)):
         m = replace(model, radii_m=np.full(2, r))
@@ -85,7 +85,7 @@ def test_same_object_thresholds(scene):
 
 
 def test_pipeline_merges_fragments_and_drops_the_impossible(scene):
-    model, mask, depth, plane = scene
+    _, mask, _, plane = scene
     rows = np.flatnonzero(mask.any(axis=1))
     cut = rows[0] + (rows[-1] - rows[0]) // 2
     top, bottom = mask.copy(), mask.copy()

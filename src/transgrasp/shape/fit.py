@@ -65,6 +65,10 @@ class ShapeConfig:
     """Fit models at all (off: the pipeline uses the per-pixel depth only)."""
     try_lying: bool = True
     """Fit a lying model too and keep the hypothesis the depth returns (or, without them, the silhouette) favour."""
+    lying_margin: float = 1.5
+    """Lying wins on the returns only with this many times the standing model's agreeing returns ..."""
+    lying_iou_margin: float = 0.05
+    """... or, without enough returns, with an IoU higher by this (vessels on a bench mostly stand)."""
     height_step_m: float = 0.002
     """Spacing of the profile samples along the axis."""
     max_height_m: float = 0.45
@@ -578,6 +582,7 @@ def fit_object_model(
         return standing
     if isinstance(standing, NoModel):
         return lying
+    # vessels on a bench mostly stand: lying must be clearly better supported, by the returns or the silhouette
     if max(standing.n_agree, lying.n_agree) >= cfg.min_agree and standing.n_agree != lying.n_agree:
-        return lying if lying.n_agree > standing.n_agree else standing
-    return lying if lying.iou > standing.iou else standing
+        return lying if lying.n_agree > cfg.lying_margin * standing.n_agree else standing
+    return lying if lying.iou > standing.iou + cfg.lying_iou_margin else standing

@@ -168,12 +168,12 @@ class RevolutionModel:
         return self.foot + self.axis * float((vol * zc).sum() / vol.sum())
 
     def to_geometry(self) -> ObjectGeometry:
-        """The object frame the grasp refiner uses: axis, centroid (the solid's volume centroid, on the axis),
-        body radius, height."""
+        """The object frame the grasp refiner uses: axis, centroid (mid-height on the axis, as
+        :func:`transgrasp.geometry.fit_object_frame` defines it), body radius, height."""
         E = orthonormal_pair(self.axis)
         d = 2 * self.max_radius_m
         return ObjectGeometry(
-            centroid=self.volume_centroid(), axis=self.axis.copy(), radius=self.body_radius_m, height=self.height_m,
+            centroid=self.centre, axis=self.axis.copy(), radius=self.body_radius_m, height=self.height_m,
             extents=np.array([self.height_m, d, d]), frame=self.frame, axis_method="model",
             circle_rms_m=float("nan"), n_points=0, cross_axes=E,
         )
