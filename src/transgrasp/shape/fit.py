@@ -65,10 +65,9 @@ class ShapeConfig:
     """Fit models at all (off: the pipeline uses the per-pixel depth only)."""
     try_lying: bool = True
     """Fit a lying model too and keep the hypothesis the depth returns (or, without them, the silhouette) favour."""
-    lying_margin: float = 1.5
-    """Lying wins on the returns only with this many times the standing model's agreeing returns ..."""
     lying_iou_margin: float = 0.05
-    """... or, without enough returns, with an IoU higher by this (vessels on a bench mostly stand)."""
+    """A lying model wins only with a silhouette IoU higher than the standing one's by this (vessels on a bench
+    mostly stand)."""
     height_step_m: float = 0.002
     """Spacing of the profile samples along the axis."""
     max_height_m: float = 0.45
@@ -562,13 +561,9 @@ def fit_object_model(
     occluders: np.ndarray | None = None,
     cfg: ShapeConfig | None = None,
 ) -> RevolutionModel | NoModel:
-    """The best one-view model of ``mask``: standing or lying (``try_lying``).
-
-    A tube lying with its axis toward the camera and a vessel standing behind its outline can have the same
-    silhouette; what tells them apart is the depth: the hypothesis more of the returns agree with wins (both
-    after their own scale step), the silhouette IoU decides when the returns cannot (fewer than ``min_agree``
-    for both).
-    """
+    """The best one-view model of ``mask``: standing or lying (``try_lying``), the one whose silhouette explains
+    the mask better (lying by a margin). A tube lying with its axis toward the camera looks like a vessel standing
+    there and is taken for one: a known limit of one view."""
     from transgrasp.shape.lying import fit_lying_revolution
 
     cfg = cfg or ShapeConfig()
@@ -582,7 +577,7 @@ def fit_object_model(
         return standing
     if isinstance(standing, NoModel):
         return lying
-    # vessels on a bench mostly stand: lying must be clearly better supported, by the returns or the silhouette
-    if max(standing.n_agree, lying.n_agree) >= cfg.min_agree and standing.n_agree != lying.n_agree:
-        return lying if lying.n_agree > cfg.lying_margin * standing.n_agree else standing
+    # vessels on a bench mostly stand: lying must explain the silhouette clearly better. (Counting agreeing returns
+    # does not help here: on glass they are mostly seen through, and a low lying hypothesis meets whatever stands
+    # behind — measured on synthetic clutter, it picked 2 upright vessels lying out of 20.)
     return lying if lying.iou > standing.iou + cfg.lying_iou_margin else standing
