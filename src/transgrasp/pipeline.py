@@ -57,7 +57,15 @@ from transgrasp.grasp import (
 from transgrasp.shape import NoModel, RevolutionModel, ShapeConfig, fit_object_model
 from transgrasp.shape.verify import VerifyConfig, check_model, same_object
 
-__all__ = ["DEPTH_SOURCES", "ObjectResult", "Pipeline", "PipelineConfig", "PipelineResult", "largest_depth_group"]
+__all__ = [
+    "DEPTH_SOURCES",
+    "ModelCompleter",
+    "ObjectResult",
+    "Pipeline",
+    "PipelineConfig",
+    "PipelineResult",
+    "largest_depth_group",
+]
 
 DEPTH_SOURCES = {0: "missing", 1: "measured", 2: "model", 3: "completed"}
 """Codes of ``PipelineResult.depth_source_map``: 'completed' = the network, classical fill or a given depth."""
@@ -269,6 +277,30 @@ def _box_of(mask: np.ndarray) -> list[float]:
     if not rows.size:
         return [0.0, 0.0, 0.0, 0.0]
     return [float(cols[0]), float(rows[0]), float(cols[-1] + 1), float(rows[-1] + 1)]
+
+
+class ModelCompleter:
+    """The pipeline's depth='model' stage as a completer: ``(rgb, depth_m, edge_map, masks, intrinsics=) -> depth``.
+
+    Fits the bench plane on the raw depth outside the masks, a one-view object model per mask, renders them into
+    the masks and completes what no model explains with ``fallback`` — Table II's "one-view models" row.
+    """
+
+    needs_intrinsics = True
+
+    def __init__(self, fallback: Literal["classical", "raw"] = "classical") -> None:
+        self.pipeline = Pipeline(PipelineConfig(segmentation="given", depth="model", depth_fallback=fallback,
+                                                plan=False))
+
+    def __call__(self, rgb: np.ndarray, depth_m: np.ndarray, edge_map: np.ndarray | None = None,
+                 masks: np.ndarray | None = None, *, intrinsics: Any) -> np.ndarray:
+        from transgrasp.datasets import instances_from_masks
+
+        frame = RGBDFrame(rgb, depth_m, intrinsics, nonfinite="zero")
+        m = np.zeros((0, *depth_m.shape), bool) if masks is None else np.asarray(masks, bool)
+        inst = instances_from_masks(m)
+        with_reasons = self.pipeline(frame, instances=inst) if len(inst) else None
+        return depth_m if with_reasons is None else with_reasons.depth_completed_m
 
 
 class _Timer:

@@ -71,7 +71,12 @@ def evaluate_methods(
         has_normals = s.normals_gt is not None and np.isfinite(s.normals_gt[region]).all(axis=-1).any()
         gt_normals = s.normals_gt if has_normals else s.depth_gt_m
         for name, fn in methods.items():
-            pred = s.depth_raw_m if fn is None else fn(s.rgb, s.depth_raw_m, edge, obj_masks)
+            if fn is None:
+                pred = s.depth_raw_m
+            elif getattr(fn, "needs_intrinsics", False):  # e.g. the pipeline's one-view object models
+                pred = fn(s.rgb, s.depth_raw_m, edge, obj_masks, intrinsics=s.intrinsics)
+            else:
+                pred = fn(s.rgb, s.depth_raw_m, edge, obj_masks)
             preds[name].append(pred)
             normals[name].append(normal_errors_from_depth(pred, gt_normals, s.intrinsics, region))
         gts.append(s.depth_gt_m)

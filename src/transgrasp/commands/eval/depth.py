@@ -64,7 +64,10 @@ def run(args: argparse.Namespace) -> int:
         _, dataset = split_dataset(dataset, args.val_fraction, 0)
     if args.limit > 0:
         dataset = Subset(dataset, dataset.ids[: args.limit])
-    methods: dict[str, Any] = {RAW: None, f"classical ({args.classical})": ClassicalCompleter(args.classical)}
+    from transgrasp.pipeline import ModelCompleter
+
+    methods: dict[str, Any] = {RAW: None, f"classical ({args.classical})": ClassicalCompleter(args.classical),
+                               "one-view models (+classical)": ModelCompleter("classical")}
     if args.baseline_weights is not None:
         methods["TDCNet baseline"] = Completer.from_pretrained(args.baseline_weights)
     ours = args.weights or _shipped_weights()
