@@ -48,7 +48,8 @@ def test_train_then_eval_depth_cli(tmp_path, capsys):
                  "--out", str(out)])
     assert code == 0
     results = json.loads(out.read_text())
-    assert list(results) == ["raw", "classical (ipbasic)", "TDCNet baseline", "ours (EGAG + MGR)"]
+    assert list(results) == ["raw", "classical (ipbasic)", "one-view models (+classical)", "TDCNet baseline",
+                             "ours (EGAG + MGR)"]
     for entry in results.values():
         assert set(METRIC_KEYS) <= set(entry) and entry["n_images"] == 4
     printed = capsys.readouterr().out
