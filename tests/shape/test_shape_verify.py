@@ -108,3 +108,16 @@ def test_pipeline_merges_fragments_and_drops_the_impossible(scene):
     res_given = Pipeline(replace(cfg, verify=VerifyConfig()))(frame, instances=instances_from_masks(
         np.stack([top, bottom, blob])), table=plane)
     assert len(res_given.instances) == 3 and res_given.rejected == []
+
+
+def test_a_frame_with_nothing_modelable_refuses_with_the_reasons(scene):
+    _, mask, _, plane = scene
+    bar = np.zeros_like(mask)  # a thin bar high in the image with no depth: neither a model nor a cloud
+    bar[20:26, 200:1000] = True
+    frame = RGBDFrame(np.full((*mask.shape, 3), 128, np.uint8), np.where(bar, 0, 0.9).astype(np.float32), K_D435)
+    res = Pipeline(PipelineConfig(segmentation="given", depth="model", depth_fallback="raw", plan=False))(
+        frame, instances=instances_from_masks(bar[None]), table=plane)
+    assert res.status == "refused"
+    obj = res.to_json()["objects"][0]
+    assert obj["model"]["model"] is None and obj["model"]["reason"]
+    assert obj["skipped"] and "depth" in obj["skipped"]
