@@ -513,6 +513,8 @@ class Pipeline:
         if target is not None:
             notes.append("a target was named: the consistency stage kept every detection as it is")
             return inst, objects, []
+        plane_ab = (np.asarray(table.normal), float(table.offset_m))
+        occupied = inst.masks.any(axis=0)
         # ---- merge fragments: touching detections whose union one vessel explains (at least as well as the
         # parts), or detections whose models stand at the same place
         masks = inst.masks.copy()
@@ -538,7 +540,8 @@ class Pipeline:
                     if not isinstance(m_union, RevolutionModel) or (not same and m_union.iou < max(
                             cfg.verify.min_iou, min(parts))):
                         continue
-                    if check_model(m_union, union, frame.depth_m, frame.intrinsics, cfg.verify) is not None:
+                    if check_model(m_union, union, frame.depth_m, frame.intrinsics, cfg.verify, plane_ab,
+                                   occupied) is not None:
                         continue
                     masks[i], models[i] = union, m_union
                     grown[i] = ndimage.binary_dilation(union, iterations=3)
@@ -566,7 +569,8 @@ class Pipeline:
         rejected: list[dict[str, Any]] = []
         keep = []
         for obj in objects:
-            why = check_model(obj.model, inst.masks[obj.index], frame.depth_m, frame.intrinsics, cfg.verify)
+            why = check_model(obj.model, inst.masks[obj.index], frame.depth_m, frame.intrinsics, cfg.verify,
+                              plane_ab, occupied)
             if why is None:
                 keep.append(obj.index)
             else:

@@ -17,6 +17,16 @@ from transgrasp.shape.verify import VerifyConfig, catalogue_ranges, check_model,
 CFG = VerifyConfig()
 
 
+def bench_depth(plane, K=K_D435) -> np.ndarray:
+    """Planar depth of the bench plane at every pixel (0 where a ray never meets it)."""
+    v, u = np.mgrid[0:K.height, 0:K.width].astype(np.float64)
+    rays = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], -1)
+    denom = rays @ plane.normal
+    with np.errstate(divide="ignore"):
+        t = -plane.offset_m / denom
+    return np.where((denom < 0) & np.isfinite(t), t, 0).astype(np.float32)
+
+
 @pytest.fixture(scope="module")
 def scene():
     up, plane, centre = bench_view(40.0, 0.45)
@@ -69,7 +79,8 @@ def test_no_model_reasons_map_to_codes(scene):
     _, mask, _, _ = scene
     assert check_model(NoModel("x", "poor_fit"), mask, None, K_D435, CFG)[0] == "not_a_vessel_shape"
     assert check_model(NoModel("x", "too_small"), mask, None, K_D435, CFG)[0] == "too_small"
-    assert check_model(NoModel("no bench", "no_plane"), mask, None, K_D435, CFG) is None  # cannot be checked
+    assert check_model(NoModel("rays miss the bench", "no_plane"), mask, None, K_D435, CFG)[0] == "not_on_bench"
+    assert check_model(None, mask, None, K_D435, CFG) is None  # not modelled: nothing to check
 
 
 def test_same_object_thresholds(scene):
@@ -91,9 +102,9 @@ def test_pipeline_merges_fragments_and_drops_the_impossible(scene):
     top, bottom = mask.copy(), mask.copy()
     top[cut:] = False
     bottom[:cut] = False
-    blob = np.zeros_like(mask)  # a far-off 'detection' high in the image: nothing standing on the bench
-    blob[5:60, 1100:1250] = True
-    frame = RGBDFrame(np.full((*mask.shape, 3), 128, np.uint8), np.where(mask, 0, 0.9).astype(np.float32), K_D435)
+    blob = np.zeros_like(mask)  # a far-off 'detection' high in the image: 0.8 m wide on the bench out there
+    blob[5:60, 650:1250] = True
+    frame = RGBDFrame(np.full((*mask.shape, 3), 128, np.uint8), np.where(mask, 0, bench_depth(plane)), K_D435)
     cfg = PipelineConfig(segmentation="given", depth="model", depth_fallback="raw", plan=False,
                          verify=VerifyConfig(mode="on"))
     res = Pipeline(cfg)(frame, instances=instances_from_masks(np.stack([top, bottom, blob])), table=plane)
@@ -114,10 +125,27 @@ def test_a_frame_with_nothing_modelable_refuses_with_the_reasons(scene):
     _, mask, _, plane = scene
     bar = np.zeros_like(mask)  # a thin bar high in the image with no depth: neither a model nor a cloud
     bar[20:26, 200:1000] = True
-    frame = RGBDFrame(np.full((*mask.shape, 3), 128, np.uint8), np.where(bar, 0, 0.9).astype(np.float32), K_D435)
+    frame = RGBDFrame(np.full((*mask.shape, 3), 128, np.uint8), np.where(bar, 0, bench_depth(plane)), K_D435)
     res = Pipeline(PipelineConfig(segmentation="given", depth="model", depth_fallback="raw", plan=False))(
         frame, instances=instances_from_masks(bar[None]), table=plane)
     assert res.status == "refused"
     obj = res.to_json()["objects"][0]
     assert obj["model"]["model"] is None and obj["model"]["reason"]
     assert obj["skipped"] and "depth" in obj["skipped"]
+
+
+def test_bench_around_the_foot_threshold_either_side(scene):
+    # a vessel's foot stands on the visible bench; one 'standing' beyond the bench's edge has floor around it
+    model, mask, depth, plane = scene
+    bench = bench_depth(plane)
+    frame_depth = np.where(mask, depth, bench)
+    plane_ab = (plane.normal, plane.offset_m)
+    assert check_model(model, mask, frame_depth, K_D435, CFG, plane_ab, mask) is None
+    rng = np.random.default_rng(1)
+    for share, ok in ((CFG.min_bench_share + 0.1, True), (CFG.min_bench_share - 0.1, False)):
+        floor = ~mask & (rng.random(mask.shape) > share)  # elsewhere the floor, 40 cm below the bench plane
+        d = np.where(mask, depth, np.where(floor, bench + 0.4, bench)).astype(np.float32)
+        res = check_model(model, mask, d, K_D435, CFG, plane_ab, mask)
+        assert (res is None) == ok, (share, res)
+        if not ok:
+            assert res[0] == "not_on_bench" and "foot" in res[1]

@@ -61,10 +61,58 @@ class VerifyConfig:
     """More than this share of the mask's returns in front of the model: ``not_on_bench``."""
     min_returns: int = 30
     """The front test needs at least this many returns in the mask (glass often has fewer: then it passes)."""
+    bench_ring_m: float = 0.015
+    """The bench is looked for this far outside the model's footprint (where it stands) ..."""
+    bench_tol_m: float = 0.02
+    """... a return there within this of the plane is the bench ..."""
+    min_bench_share: float = 0.5
+    """... and at least this share of the valid returns around the footprint must be (else ``not_on_bench``)."""
+    min_bench_samples: int = 8
+    """The footprint test needs this many valid returns around the foot (fewer: it passes)."""
     merge_foot_m: float = 0.015
     """Two models whose feet (standing) or axis centres (lying) are closer than this are one object ..."""
     merge_axis_deg: float = 10.0
     """... when their axes also agree within this angle."""
+
+
+def bench_around_foot(
+    model: RevolutionModel, depth_m: np.ndarray, intrinsics: CameraIntrinsics, plane_normal: np.ndarray,
+    plane_offset_m: float, occupied: np.ndarray | None, cfg: VerifyConfig,
+) -> tuple[int, float]:
+    """``(n, share)``: valid returns just outside the model's footprint, and the share of them on the bench plane.
+
+    A vessel stands on the bench, so the bench is seen around its foot (where no other object covers it). A
+    detection of a chair or a person beyond the bench's edge is modelled on the plane extended past the edge:
+    around its "foot" the sensor sees the floor or the wall behind instead.
+    """
+    up = np.asarray(plane_normal, np.float64)
+    up = up / np.linalg.norm(up)
+    pts, _ = model.surface(step_m=0.003)
+    h = pts @ up + plane_offset_m
+    low = pts[h <= h.min() + 0.004]
+    # horizontal outward direction from the axis line at each footprint point
+    rel = low - model.foot
+    radial = rel - np.outer(rel @ model.axis, model.axis)
+    radial -= np.outer(radial @ up, up)
+    n = np.linalg.norm(radial, axis=1, keepdims=True)
+    ok = n[:, 0] > 1e-6
+    ground = low[ok] - np.outer(low[ok] @ up + plane_offset_m, up) + cfg.bench_ring_m * radial[ok] / n[ok]
+    ground = ground[ground[:, 2] > 1e-3]
+    if len(ground) == 0:
+        return 0, 1.0
+    u = np.rint(intrinsics.fx * ground[:, 0] / ground[:, 2] + intrinsics.cx).astype(int)
+    v = np.rint(intrinsics.fy * ground[:, 1] / ground[:, 2] + intrinsics.cy).astype(int)
+    inside = (u >= 0) & (u < intrinsics.width) & (v >= 0) & (v < intrinsics.height)
+    u, v, z = u[inside], v[inside], ground[inside, 2]
+    if occupied is not None and len(u):
+        free = ~occupied[v, u]
+        u, v, z = u[free], v[free], z[free]
+    raw = depth_m[v, u] if len(u) else np.zeros(0)
+    valid = raw > 0
+    if valid.sum() == 0:
+        return 0, 1.0
+    on_bench = np.abs(raw[valid] - z[valid]) <= cfg.bench_tol_m
+    return int(valid.sum()), float(on_bench.mean())
 
 
 def check_model(
@@ -73,14 +121,17 @@ def check_model(
     depth_m: np.ndarray | None,
     intrinsics: CameraIntrinsics,
     cfg: VerifyConfig,
+    plane: tuple[np.ndarray, float] | None = None,
+    occupied: np.ndarray | None = None,
 ) -> tuple[str, str] | None:
     """``(code, reason)`` why the detection is not a vessel on the bench, or None when it passes every check."""
     if model is None:
         return None  # not modelled (models off): nothing to check
     if isinstance(model, NoModel):
-        code = "not_a_vessel_shape" if model.code in ("poor_fit", "not_on_plane") else model.code
-        if code == "no_plane":
-            return None  # without a bench nothing can be checked: keep the detection, it is graded as it is
+        # (with no bench found at all the stage does not run; here 'no_plane' means the mask's rays never come
+        # down to the bench: something above it, a window or a lamp)
+        code = {"poor_fit": "not_a_vessel_shape", "not_on_plane": "not_a_vessel_shape",
+                "no_plane": "not_on_bench"}.get(model.code, model.code)
         return code, model.reason
     if model.iou < cfg.min_iou:
         return "not_a_vessel_shape", (f"the best solid of revolution explains {100 * model.iou:.0f}% of the mask "
@@ -106,6 +157,11 @@ def check_model(
                 if front > cfg.max_front_share:
                     return "not_on_bench", (f"{100 * front:.0f}% of the returns in the mask lie more than "
                                             f"{cfg.front_m * 1e3:.0f} mm in front of a vessel standing on the bench")
+        if plane is not None:
+            n, share = bench_around_foot(model, depth_m, intrinsics, plane[0], plane[1], occupied, cfg)
+            if n >= cfg.min_bench_samples and share < cfg.min_bench_share:
+                return "not_on_bench", (f"around its foot only {100 * share:.0f}% of {n} returns lie on the bench "
+                                        f"plane (need {100 * cfg.min_bench_share:.0f}%): it stands beyond the bench")
     return None
 
 
