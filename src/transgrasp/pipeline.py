@@ -514,7 +514,7 @@ class Pipeline:
             notes.append("a target was named: the consistency stage kept every detection as it is")
             return inst, objects, []
         plane_ab = (np.asarray(table.normal), float(table.offset_m))
-        occupied = inst.masks.any(axis=0)
+        occupied = np.asarray(inst.masks.any(axis=0), dtype=bool)
         # ---- merge fragments: touching detections whose union one vessel explains (at least as well as the
         # parts), or detections whose models stand at the same place
         masks = inst.masks.copy()
