@@ -287,7 +287,6 @@ def _prepare(
     res = pipe(frame, instances=instances_from_masks(masks), depth_m=d, target=k,
                table=TablePlane.from_base_height(0.0, T_base_cam))
     obj = res.objects[k]
-    obj = res.objects[0]
     if obj.skipped:
         return None, f"object {target}: {obj.skipped}"
     if obj.scored is None or len(obj.scored) == 0:
