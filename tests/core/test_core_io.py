@@ -61,3 +61,16 @@ def test_atomic_write_leaves_nothing_on_failure(tmp_path):
     with pytest.raises(ValueError):
         tio.atomic_save_json(target, {"x": float("nan")})
     assert target.read_text() == "old"
+
+
+def test_atomic_writes_get_ordinary_file_permissions(tmp_path):
+    """Outputs written through a temporary file are as readable as a plain open() would make them (not 0600)."""
+    import os
+
+    from transgrasp.core.io import atomic_write_text
+
+    target = tmp_path / "result.json"
+    atomic_write_text(target, "{}")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~umask
