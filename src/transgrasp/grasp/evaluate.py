@@ -112,8 +112,12 @@ def evaluate_grasp_quality(
     n = len(dataset) if limit <= 0 else min(limit, len(dataset))
     if n == 0:
         raise InputError("the dataset is empty")
+    # raw depth: the user's default path (the models' depth inside the masks, the raw depth elsewhere); the
+    # ground-truth and the completed depth are handed in as they are
+    use_models = depth == "raw" and object_model != "off"
     pipe = Pipeline(PipelineConfig(
-        segmentation="given", depth="given", object_model=object_model, normals="knn", plan=False,
+        segmentation="given", depth="model" if use_models else "given", depth_fallback="raw",
+        object_model=object_model, normals="knn", plan=False,
         sampler=sampler or PipelineConfig().sampler, refine=refine or RefineConfig(),
     ))
     rows: list[dict[str, Any]] = []
@@ -140,7 +144,7 @@ def evaluate_grasp_quality(
         gts, table = ground_truth_objects(sample.meta)
         frame = RGBDFrame(np.asarray(sample.rgb), np.asarray(sensor, np.float32), intr, nonfinite="zero")
         res = pipe(frame, instances=instances_from_masks(np.asarray(sample.masks, bool)),
-                   depth_m=np.asarray(d, np.float32), table=table)
+                   depth_m=None if use_models else np.asarray(d, np.float32), table=table)
         for k in range(len(sample.object_ids)):
             if not bool(sample.transparent[k]):
                 continue

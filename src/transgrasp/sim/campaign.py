@@ -265,10 +265,14 @@ def _prepare(
         return None, f"only {n} valid {depth} depth points on object {target} (< {cfg.min_cloud_points})"
     T_wc = scene.T_world_cam
     T_base_cam = RigidTransform(T_wc.rotation, T_wc.translation, "cam", "base")
+    # raw depth: the user's default path (the models' depth inside the masks, the raw depth elsewhere); the
+    # ground-truth and the completed depth are handed in as they are
+    use_models = depth == "raw" and cfg.object_model != "off"
     pipe = Pipeline(
         PipelineConfig(
             segmentation="given",
-            depth="given",
+            depth="model" if use_models else "given",
+            depth_fallback="raw",
             object_model=cfg.object_model,
             normals="knn",
             min_object_points=cfg.min_cloud_points,
@@ -284,7 +288,7 @@ def _prepare(
     frame = RGBDFrame(np.asarray(sample.rgb), sensor, scene.intrinsics, nonfinite="zero")
     from transgrasp.datasets import instances_from_masks
 
-    res = pipe(frame, instances=instances_from_masks(masks), depth_m=d, target=k,
+    res = pipe(frame, instances=instances_from_masks(masks), depth_m=None if use_models else d, target=k,
                table=TablePlane.from_base_height(0.0, T_base_cam))
     obj = res.objects[k]
     if obj.skipped:
