@@ -523,7 +523,8 @@ class Pipeline:
         groups = {i: [i] for i in alive}
         grown = [ndimage.binary_dilation(m, iterations=3) for m in masks]
         changed = True
-        while changed:
+        budget = 4 * len(objects)  # union fits tried at most (a frame full of touching false detections stays cheap)
+        while changed and budget > 0:
             changed = False
             for ii, i in enumerate(alive):
                 for j in alive[ii + 1:]:
@@ -532,6 +533,9 @@ class Pipeline:
                             and same_object(mi, mj, cfg.verify))
                     if not same and not (grown[i] & masks[j]).any():
                         continue
+                    if budget <= 0:
+                        break
+                    budget -= 1
                     union = masks[i] | masks[j]
                     rest = np.delete(masks, [i, j], axis=0)
                     trial_masks = np.concatenate([union[None], rest]) if len(rest) else union[None]

@@ -94,6 +94,8 @@ def fit_lying_revolution(
         a, p0, _ = axis_of(phi, c, h)
         s_in, _ = _closest(samp[:n_in], p0, a)
         lo, hi = np.percentile(s_in, [0, 100]) if len(s_in) else (0.0, 0.0)
+        # no vessel is longer than max_height_m: a longer span is cut (the size check rejects such a model)
+        hi = min(hi, lo + cfg.max_height_m)
         bins = np.arange(lo - 2 * step, hi + 2 * step, step)
         s_r, d_r = _closest(ring, p0, a)
         k = np.clip(np.rint((s_r - bins[0]) / step).astype(int), 0, len(bins) - 1)
