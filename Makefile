@@ -8,13 +8,15 @@ STAMP  := $(VENV)/.installed
 export OPENCV_IO_ENABLE_OPENEXR := 1
 export PYTHONHASHSEED := 0
 
-.PHONY: setup demo test bench lint clean help
+.PHONY: setup demo test bench lint clean help mutate mutate-gates
 
 help:
 	@echo "make demo   - set up and run the main job on a built-in default"
 	@echo "make test   - set up and run the test suite"
 	@echo "make bench  - set up and run the benchmarks (JSON under benchmarks/results/)"
 	@echo "make lint   - ruff and mypy over the package"
+	@echo "make mutate - mutation testing of the safety-critical modules (slow; report in benchmarks/results/)"
+	@echo "make mutate-gates - the same on the fixed gate subset only (minutes)"
 
 $(STAMP): requirements.txt requirements-dev.txt pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH"; exit 1; }
@@ -42,3 +44,16 @@ lint: setup
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache
+
+# Mutation testing ([tool.mutmut] in pyproject.toml; README "Mutation testing"). One worker, niced: the full run
+# (~45 min on 2 shared cores) is not part of CI; mutate-gates is the fixed gate subset (~5 min cold), which exits 1
+# on a surviving mutant.
+MUTMUT_JOBS ?= 1
+mutate: setup
+	@test -x $(VENV)/bin/mutmut || $(PIP) install -q -r requirements-dev.txt
+	nice -n 10 $(VENV)/bin/mutmut run --max-children $(MUTMUT_JOBS) $(MUTANTS)
+	$(PY) scripts/mutation.py report
+
+mutate-gates: setup
+	@test -x $(VENV)/bin/mutmut || $(PIP) install -q -r requirements-dev.txt
+	nice -n 10 $(PY) scripts/mutation.py gates --max-children $(MUTMUT_JOBS) --strict

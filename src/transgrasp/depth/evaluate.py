@@ -74,7 +74,8 @@ def evaluate_methods(
             if fn is None:
                 pred = s.depth_raw_m
             elif getattr(fn, "needs_intrinsics", False):  # e.g. the pipeline's one-view object models
-                pred = fn(s.rgb, s.depth_raw_m, edge, obj_masks, intrinsics=s.intrinsics)
+                needs_k: Any = fn  # a completer that also takes the frame's intrinsics
+                pred = needs_k(s.rgb, s.depth_raw_m, edge, obj_masks, intrinsics=s.intrinsics)
             else:
                 pred = fn(s.rgb, s.depth_raw_m, edge, obj_masks)
             preds[name].append(pred)
