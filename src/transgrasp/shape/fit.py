@@ -64,7 +64,7 @@ class ShapeConfig:
     enabled: bool = True
     """Fit models at all (off: the pipeline uses the per-pixel depth only)."""
     try_lying: bool = True
-    """Fit a lying model too and keep the hypothesis the depth returns (or, without them, the silhouette) favour."""
+    """Fit a lying model too (unless the standing one already explains the mask well) and keep the better one."""
     lying_iou_margin: float = 0.05
     """A lying model wins only with a silhouette IoU higher than the standing one's by this (vessels on a bench
     mostly stand)."""
@@ -568,8 +568,10 @@ def fit_object_model(
 
     cfg = cfg or ShapeConfig()
     standing = fit_standing_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
-    if not cfg.try_lying:
-        return standing
+    if not cfg.try_lying or (
+        isinstance(standing, RevolutionModel) and standing.iou >= cfg.good_iou + cfg.lying_iou_margin
+    ):
+        return standing  # a lying model would need an IoU beyond what is left: not worth fitting
     lying = fit_lying_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
     if isinstance(lying, NoModel):
         if isinstance(standing, NoModel):
