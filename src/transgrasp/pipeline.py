@@ -499,13 +499,16 @@ class Pipeline:
                 obj.model = NoModel("no support plane was found, and a one-view model stands on one", "no_plane")
             return inst, objects, []
 
-        def fit(i: int, masks: np.ndarray) -> RevolutionModel | NoModel:
-            others = masks.any(axis=0) & ~masks[i] if len(masks) > 1 else None
-            return fit_object_model(masks[i], frame.intrinsics, table, depth_m=frame.depth_m, occluders=others,
-                                    cfg=cfg.shape)
+        # every mask's occluders are the other masks; merging fragments leaves the union of all masks as it is
+        occupied = np.asarray(inst.masks.any(axis=0), dtype=bool)
+
+        def fit(mask: np.ndarray) -> RevolutionModel | NoModel:
+            others = occupied & ~mask
+            return fit_object_model(mask, frame.intrinsics, table, depth_m=frame.depth_m,
+                                    occluders=others if others.any() else None, cfg=cfg.shape)
 
         for obj in objects:
-            obj.model = fit(obj.index, inst.masks)
+            obj.model = fit(inst.masks[obj.index])
         mode = cfg.verify.mode
         active = mode == "on" or (mode == "auto" and cfg.segmentation == "network")
         if not active or len(inst) == 0:
@@ -514,7 +517,6 @@ class Pipeline:
             notes.append("a target was named: the consistency stage kept every detection as it is")
             return inst, objects, []
         plane_ab = (np.asarray(table.normal), float(table.offset_m))
-        occupied = np.asarray(inst.masks.any(axis=0), dtype=bool)
         # ---- merge fragments: touching detections whose union one vessel explains (at least as well as the
         # parts), or detections whose models stand at the same place
         masks = inst.masks.copy()
@@ -537,9 +539,7 @@ class Pipeline:
                         break
                     budget -= 1
                     union = masks[i] | masks[j]
-                    rest = np.delete(masks, [i, j], axis=0)
-                    trial_masks = np.concatenate([union[None], rest]) if len(rest) else union[None]
-                    m_union = fit(0, trial_masks)
+                    m_union = fit(union)
                     parts = [m.iou if isinstance(m, RevolutionModel) else 0.0 for m in (mi, mj)]
                     if not isinstance(m_union, RevolutionModel) or (not same and m_union.iou < max(
                             cfg.verify.min_iou, min(parts))):

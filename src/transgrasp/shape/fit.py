@@ -30,8 +30,8 @@ Mendonça & Cipolla 2004; Colombo, Del Bimbo & Pernici 2005); here the support p
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Protocol
+from dataclasses import dataclass, replace
+from typing import Protocol
 
 import numpy as np
 from scipy import ndimage
@@ -107,10 +107,6 @@ class ShapeConfig:
     """... ``fair`` at or above this, ``poor`` below."""
     min_iou: float = 0.50
     """Below this there is no model (``poor_fit``)."""
-
-
-def _fill_holes(mask: np.ndarray) -> np.ndarray:
-    return ndimage.binary_fill_holes(mask)
 
 
 def _boundary_midpoints(inside: np.ndarray, blocked: np.ndarray) -> np.ndarray:
@@ -261,7 +257,7 @@ def prepare_silhouette(
     m = cfg.occluder_px + 2
     y0, y1 = max(rows[0] - m, 0), min(rows[-1] + m + 1, H)
     x0, x1 = max(cols[0] - m, 0), min(cols[-1] + m + 1, W)
-    inside = _fill_holes(mask[y0:y1, x0:x1])
+    inside = ndimage.binary_fill_holes(mask[y0:y1, x0:x1])
     blocked = np.zeros_like(inside)
     b = cfg.occluder_px
     if occluders is not None:
@@ -419,13 +415,10 @@ def fit_standing_revolution(
             g_b = foot_gap(r_b, s_side)
         r_foot = r_b
     f = foot_at(r_foot, s_side)
-    heights = stage.heights
     if len(ring_uv) > 600:  # the final profile from the whole outline (the search used a subset of it)
         stage.ring = _Crossings(ring_uv, intrinsics, up, cam_h, E, stage.heights)
     carve, covered = stage.carve, stage.covered
     heights = stage.heights
-    si = np.arange(stage.n_in)
-    so = np.arange(stage.n_out)
     is_in = np.arange(stage.n_in + stage.n_out) < stage.n_in
 
     # ---- the profile at the foot found, trimmed at the top, lightly smoothed
@@ -450,8 +443,8 @@ def fit_standing_revolution(
         return NoModel(f"the model's radius reaches {cfg.max_radius_m * 1e3:.0f} mm — not a lab vessel",
                        "implausible_size")
     c = covered(f)
-    inter = float(c[is_in].sum()) / max(len(si), 1) * len(iv)
-    outside_cov = float(c[~is_in].sum()) / max(len(so), 1) * len(ov)
+    inter = float(c[is_in].sum()) / max(stage.n_in, 1) * len(iv)
+    outside_cov = float(c[~is_in].sum()) / max(stage.n_out, 1) * len(ov)
     iou = inter / (len(iv) + outside_cov)
 
     # ---- the scale along the line of sight from the returns that agree with the model, then the top
@@ -461,7 +454,7 @@ def fit_standing_revolution(
         if top_note:
             notes.append(top_note)
     quality: Quality = "good" if iou >= cfg.good_iou else ("fair" if iou >= cfg.fair_iou else "poor")
-    model = _with(model, iou=float(iou), n_agree=n_agree, residual_m=residual, quality=quality, notes=tuple(notes))
+    model = replace(model, iou=float(iou), n_agree=n_agree, residual_m=residual, quality=quality, notes=tuple(notes))
     if iou < cfg.min_iou:
         return NoModel(f"a standing solid of revolution explains only {100 * iou:.0f}% of the mask "
                        f"(need {100 * cfg.min_iou:.0f}%)", "poor_fit")
@@ -538,18 +531,12 @@ def _choose_top(
         # open at height h[k]: the frusta below it and the bottom disk, no top disk
         n = n_agree(np.minimum(seg_t[:, :k].min(axis=1), t_bottom))
         if n > best_n:
-            best = _with(model, heights_m=h[: k + 1].copy(), radii_m=r[: k + 1].copy(), open_top=True)
+            best = replace(model, heights_m=h[: k + 1].copy(), radii_m=r[: k + 1].copy(), open_top=True)
             best_n = n
     if best is model or best_n < max(cfg.min_agree, 1.1 * hull_n):
         return model, None
     return best, (f"open top at {best.height_m * 1e3:.0f} mm: {best_n} returns agree with the inside seen through "
                   f"the rim (closed hull: {hull_n})")
-
-
-def _with(model: RevolutionModel, **kw: Any) -> RevolutionModel:
-    from dataclasses import replace
-
-    return replace(model, **kw)
 
 
 def fit_object_model(
