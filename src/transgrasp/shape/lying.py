@@ -133,6 +133,11 @@ def fit_lying_revolution(
         h = h_new
         best = score(phi, c, h)
     bins, r, a, p0 = profile(phi, c, h)
+    s_all, _ = _closest(samp[:n_in], p0, a)
+    if len(s_all) and float(np.ptp(s_all)) > cfg.max_height_m:
+        # the search worked on a span capped at the tallest vessel (to bound its cost): the mask is longer than that
+        return NoModel(f"a lying solid along this mask would be {float(np.ptp(s_all)) * 1e3:.0f} mm long — not a "
+                       "lab vessel", "implausible_size")
     keep = np.flatnonzero(r >= cfg.min_radius_m)
     if keep.size < 3:
         return NoModel("no lying solid of revolution fits the mask", "poor_fit")
