@@ -6,6 +6,9 @@ Layouts :func:`load_real` recognises (see ``shared/real/README.md`` for the publ
                                 (ROOT, or one scene ROOT/scenes/NNN)      -> transgrasp.datasets.tracebot
     ClearGrasp real             FOLDER/camera_intrinsics.yaml, FOLDER/<k>-transparent-rgb-img.jpg, ...
                                                                            -> transgrasp.datasets.cleargrasp
+    TransGrasp synthetic        DIR/<sample_id>/meta.json, rgb.png, depth_raw.png, depth_gt.png, instances.png
+                                (``transgrasp synth``; DIR, or one sample folder)
+                                                                           -> transgrasp.datasets.synthetic_real
     plain RGB-D folder          FOLDER/image.png (or rgb.png, color.png), FOLDER/depth.png (uint16 mm),
                                 FOLDER/camera_intrinsics.yaml (fx fy cx cy xres yres)
 
@@ -15,6 +18,12 @@ Everything in a :class:`RealSample` is in SI units in the OpenCV camera frame ``
 y down, z forward, metres; pixel centres at integer coordinates). ``frame.depth_m`` is the raw sensor
 depth (planar z, 0 = missing); ``depth_gt_m`` is the true depth where it is known and 0 elsewhere.
 These frames are for evaluation only: nothing may be trained or tuned on them.
+
+A synthetic dataset is read the same way so that the benchmark can be reported on held-out synthetic
+clutter beside the real frames: raw depth = the sensor model's ``depth_raw.png``, true masks = the
+transparent objects of ``instances.png`` (opaque distractors are not true objects, so a prediction on one
+counts as a false positive), truth from ``meta.json`` poses and vessel records (see
+:mod:`transgrasp.datasets.synthetic_real`).
 """
 
 from __future__ import annotations
@@ -42,6 +51,8 @@ REAL_LAYOUTS = (
     "a Tracebot root (groundtruth_handeye.txt, objects/objects.yaml, scenes/NNN/) or one of its scenes "
     "(scenes/NNN with associations.txt, poses.yaml); a ClearGrasp real folder (camera_intrinsics.yaml, "
     "<k>-transparent-rgb-img.jpg, <k>-transparent-depth-img.exr, <k>-opaque-depth-img.exr, <k>-mask.png); "
+    "a TransGrasp synthetic dataset (`transgrasp synth`: DIR/<sample_id>/ with meta.json, rgb.png, depth_raw.png, "
+    "depth_gt.png, instances.png) or one of its sample folders; "
     f"or a plain RGB-D folder ({PLAIN_LAYOUT})"
 )
 """The known layouts in one line (error messages name them)."""
@@ -265,7 +276,8 @@ def load_real(path: str | Path, scene: str | None = None) -> RealFrames:
     """The real frames under ``path``, whichever of the known layouts it is (see the module docstring).
 
     Args:
-        path: a Tracebot root or scene folder, a ClearGrasp real folder, or a plain RGB-D folder.
+        path: a Tracebot root or scene folder, a ClearGrasp real folder, a TransGrasp synthetic dataset
+            (or one of its sample folders), or a plain RGB-D folder.
         scene: Tracebot only: the scene to read (``"001"``); default all.
 
     Raises:
@@ -288,6 +300,10 @@ def load_real(path: str | Path, scene: str | None = None) -> RealFrames:
         raise InputError(f"a scene ({scene}) can only be chosen in a Tracebot root; {path} is not one")
     if _is_cleargrasp(path):
         return _cleargrasp_frames(path)
+    from transgrasp.datasets.synthetic_real import is_synthetic_root, is_synthetic_sample, synthetic_frames
+
+    if is_synthetic_sample(path) or is_synthetic_root(path):
+        return synthetic_frames(path)
     if _plain_rgb(path) is not None and (path / "depth.png").is_file():
         return _plain_frames(path)
     raise InputError(f"{path} is not a known real layout; expected {REAL_LAYOUTS}")

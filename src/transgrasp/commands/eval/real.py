@@ -1,7 +1,9 @@
 """`transgrasp eval real`: the whole pipeline on real RGB-D frames, scored against their truth.
 
 Reads any layout :func:`transgrasp.datasets.real.load_real` knows (Tracebot, ClearGrasp real, a plain RGB-D
-folder), runs the pipeline on each frame and scores it with :mod:`transgrasp.evaluation.real`: mask IoU
+folder, or our own synthetic dataset from `transgrasp synth`, to report the same table on held-out synthetic
+clutter: raw = the sensor-model depth, true masks = the transparent objects, opaque distractors not true
+objects), runs the pipeline on each frame and scores it with :mod:`transgrasp.evaluation.real`: mask IoU
 (Hungarian), false positives and fragments; depth RMSE/MAE, normal error and coverage inside the true masks;
 grasp status and, for the chosen grasp, its distance from the true axis, the closing direction's angle to
 it and its width against the true diameter; the fitted axis and radius against the truth. Writes the JSON
@@ -55,12 +57,14 @@ DEPTH_SOURCES = _DepthSources()
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "real",
-        help="the pipeline on real RGB-D frames (Tracebot, ClearGrasp real, plain folder) against their truth",
+        help="the pipeline on real RGB-D frames (Tracebot, ClearGrasp real, plain folder; or held-out "
+             "synthetic scenes) against their truth",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--data", type=Path, required=True,
-                   help="Tracebot root or scene, ClearGrasp real folder, or plain RGB-D folder")
+                   help="Tracebot root or scene, ClearGrasp real folder, plain RGB-D folder, or a TransGrasp "
+                        "synthetic dataset (`transgrasp synth` output) or one of its sample folders")
     p.add_argument("--masks", choices=("given", "network"), default="network",
                    help="true masks ('given') or the detector ('network', default)")
     p.add_argument("--depth-source", choices=DEPTH_SOURCES, default=None, metavar="SOURCE",
