@@ -17,9 +17,9 @@ import numpy as np
 import torch
 
 from _common import parse_out, peak_rss_mb, time_it, write  # benchmarks/ is on sys.path when run as a script
+from transgrasp.checkpoint import save_weights
 from transgrasp.perception import Segmenter, build_detector, count_parameters, with_variant
 from transgrasp.perception.data import DetExample, example_to_tensors
-from transgrasp.training.checkpoint import save_weights
 from transgrasp.training.det import load_run_config
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"

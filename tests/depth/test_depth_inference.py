@@ -10,6 +10,7 @@ import torch
 import yaml
 from depth_toys import TINY, toy_intrinsics, toy_scene
 
+from transgrasp.checkpoint import save_weights
 from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.config import to_dict
 from transgrasp.core.errors import CheckpointError, InputError
@@ -23,7 +24,6 @@ from transgrasp.depth import (
     completed_point_cloud,
     fill_region,
 )
-from transgrasp.training.checkpoint import save_weights
 
 
 def _completer(fusion: str = "egag", **completer_kw) -> Completer:

@@ -11,11 +11,11 @@ import torch
 from det_toys import ellipse_sample, tiny_config
 from torchvision.models import resnet18, resnet34
 
+from transgrasp.checkpoint import save_weights
 from transgrasp.core.errors import CheckpointError, InputError
 from transgrasp.core.instances import Instances
 from transgrasp.perception import Segmenter, build_detector, variant_name
 from transgrasp.perception.data import example_from_sample, example_to_tensors
-from transgrasp.training.checkpoint import save_weights
 from transgrasp.training.det import load_run_config
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"

@@ -10,9 +10,9 @@ import pytest
 import torch
 from torch import nn
 
+from transgrasp.checkpoint import latest_checkpoint, load_state
 from transgrasp.core.errors import CheckpointError, InputError
 from transgrasp.training import Task, TrainConfig, epoch_batches, fit, load_weights, lr_factor, read_weights
-from transgrasp.training.checkpoint import latest_checkpoint, load_state
 from transgrasp.training.config import OptimConfig, ScheduleConfig
 
 torch.set_num_threads(1)

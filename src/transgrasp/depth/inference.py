@@ -174,8 +174,8 @@ class Completer:
         first one found walking up from the file); weights load through safetensors only.
         """
         from transgrasp.assets import DEPTH_LITE, shipped
+        from transgrasp.checkpoint import load_weights, resolve_weights_path
         from transgrasp.core.errors import CheckpointError
-        from transgrasp.training.checkpoint import load_weights, resolve_weights_path
 
         if path is None:
             if not shipped(DEPTH_LITE):

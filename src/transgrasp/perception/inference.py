@@ -10,13 +10,13 @@ import numpy as np
 import torch
 
 from transgrasp.assets import DET_LITE
+from transgrasp.checkpoint import CONFIG_NAME, load_weights, resolve_weights_path
 from transgrasp.core.config import from_dict
 from transgrasp.core.errors import CheckpointError, InputError
 from transgrasp.core.instances import Instances
 from transgrasp.perception.config import DetModelConfig
 from transgrasp.perception.data import image_to_tensor
 from transgrasp.perception.model import TransGraspNetDet, build_detector
-from transgrasp.training.checkpoint import CONFIG_NAME, load_weights, resolve_weights_path
 
 __all__ = ["SHIPPED_WEIGHTS", "Segmenter", "config_beside", "detections_to_instances", "load_model_config"]
 

@@ -25,11 +25,11 @@ from torchvision.ops import MultiScaleRoIAlign
 from torchvision.ops import misc as misc_nn_ops
 from torchvision.ops.feature_pyramid_network import LastLevelMaxPool
 
+from transgrasp.checkpoint import describe_mismatch, read_weights
 from transgrasp.core.errors import CheckpointError, InputError
 from transgrasp.perception.attention import AttentiveFPN, attention_blocks
 from transgrasp.perception.config import BackboneConfig, DetModelConfig, resolve_model_config
 from transgrasp.perception.heads import EdgeAwareRoIHeads, EdgeAwareTransform, EdgeBranch
-from transgrasp.training.checkpoint import describe_mismatch, read_weights
 
 __all__ = [
     "FPN_LEVELS",

@@ -38,9 +38,9 @@ def register(sub: Any) -> None:
 
 
 def _run_data_config(weights: Path) -> Any:
+    from transgrasp.checkpoint import resolve_weights_path
     from transgrasp.core.errors import CheckpointError, InputError
     from transgrasp.perception.inference import config_beside
-    from transgrasp.training.checkpoint import resolve_weights_path
     from transgrasp.training.det import DetRunConfig, load_run_config
 
     try:
