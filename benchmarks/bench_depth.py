@@ -19,7 +19,7 @@ from _common import parse_out, peak_rss_mb, time_it, write  # benchmarks/ is on 
 from transgrasp.checkpoint import save_weights
 from transgrasp.core.config import load_yaml
 from transgrasp.depth import ClassicalCompleter, Completer, DepthConfig, build_depth_net
-from transgrasp.depth.task import DepthRunConfig
+from transgrasp.training.depth import DepthRunConfig
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 PRESETS = ("depth_lite", "depth_baseline", "depth_full")

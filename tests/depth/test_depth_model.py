@@ -18,7 +18,7 @@ from transgrasp.depth import (
     edge_to_scale,
     freeze_encoder_stages,
 )
-from transgrasp.depth.task import DepthRunConfig
+from transgrasp.training.depth import DepthRunConfig
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 def _feats(seed: int, c: int = 8, h: int = 6, w: int = 10) -> tuple[torch.Tensor, torch.Tensor]:

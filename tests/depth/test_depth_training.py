@@ -11,8 +11,8 @@ from depth_toys import TINY, toy_sample
 
 from transgrasp.core.errors import InputError
 from transgrasp.depth import Completer
-from transgrasp.depth.task import DepthDataConfig, DepthRunConfig, DepthTask, augment_prepared, prepare_sample
 from transgrasp.training import OptimConfig, ScheduleConfig, TrainConfig, fit
+from transgrasp.training.depth import DepthDataConfig, DepthRunConfig, DepthTask, augment_prepared, prepare_sample
 
 
 def _run_cfg(steps: int) -> DepthRunConfig:

@@ -7,7 +7,7 @@ Public API::
     depth_completed_m = completer(rgb, depth_m, instances.edge_map, instances.masks)
 
 Training goes through the shared loop (:mod:`transgrasp.training`) via
-:class:`transgrasp.depth.task.DepthTask` (imported on demand, it pulls in the datasets).
+:class:`transgrasp.training.depth.DepthTask` (the training room builds on this one, not the reverse).
 """
 
 from transgrasp.depth.classical import ClassicalCompleter, fill_region, inpaint_fill, ipbasic_fill

@@ -40,8 +40,8 @@ def run(args: argparse.Namespace) -> int:
     from transgrasp.core.io import check_output_path
     from transgrasp.datasets import open_dataset
     from transgrasp.datasets.split import split_dataset
-    from transgrasp.depth.task import DepthRunConfig, DepthTask
     from transgrasp.training import fit
+    from transgrasp.training.depth import DepthRunConfig, DepthTask
 
     check_output_path(args.out, folder=True)
     cfg = load_layered(DepthRunConfig, args.config, args.overrides or ())

@@ -1,4 +1,4 @@
-"""The depth-completion task of the shared training loop (:mod:`transgrasp.training`).
+"""The depth network as a :class:`~transgrasp.training.Task` of the shared loop, and its run config.
 
 :class:`DepthTask` turns :class:`transgrasp.datasets.Sample` objects (RGB, raw depth, ground-truth
 depth, intrinsics, instance masks) into letterboxed 320x240 tensors, builds the network of a
@@ -29,7 +29,8 @@ from transgrasp.depth.config import CompleterConfig, DepthLossConfig, DepthModel
 from transgrasp.depth.letterbox import Letterbox
 from transgrasp.depth.losses import depth_completion_loss
 from transgrasp.depth.model import build_depth_net, freeze_encoder_stages
-from transgrasp.training import Task, TrainConfig
+from transgrasp.training.config import TrainConfig
+from transgrasp.training.loop import Task
 
 __all__ = ["DepthDataConfig", "DepthRunConfig", "DepthTask", "collate_depth", "prepare_sample"]
 
