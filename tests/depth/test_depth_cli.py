@@ -11,7 +11,7 @@ from depth_toys import TINY, toy_scene
 from transgrasp.cli import main
 from transgrasp.core.config import to_dict
 from transgrasp.datasets.synthetic import write_sample
-from transgrasp.depth.evaluate import METRIC_KEYS
+from transgrasp.evaluation.depth import METRIC_KEYS
 
 
 def _write_dataset(root, n: int = 4) -> None:

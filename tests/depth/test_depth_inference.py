@@ -213,7 +213,7 @@ def test_inpaint_fills_a_ramp_and_classical_completer_signature():
 def test_evaluate_methods_table_entries():
     from depth_toys import toy_sample
 
-    from transgrasp.depth.evaluate import METRIC_KEYS, evaluate_methods
+    from transgrasp.evaluation.depth import METRIC_KEYS, evaluate_methods
     from transgrasp.evaluation.depth_metrics import evaluate_depth
 
     samples = [toy_sample(20), toy_sample(21)]

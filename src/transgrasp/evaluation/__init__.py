@@ -1,7 +1,11 @@
-"""Metrics: detection (AP, Boundary IoU AP, Boundary F), depth and normals, grasp quality, trial rates.
+"""Metrics and the evaluators that apply them: detection, depth and normals, grasp quality, real frames.
 
-Submodules are imported on first use so ``import transgrasp.evaluation`` stays light:
-``det_metrics`` (pycocotools), ``depth_metrics`` (numpy), and the grasp/trial modules of their rooms.
+Metrics are pure functions: ``det_metrics`` (AP via pycocotools, Boundary IoU AP, Boundary F),
+``depth_metrics`` (depth and normal errors), ``grasp_quality`` (top-1 angle and offset, paired tests).
+Evaluators run a model over a dataset and score it: ``det`` (Table I), ``depth`` (the depth-completion
+table), ``grasp`` (Table III, through a pipeline the caller builds) and ``real`` (pipeline results on real
+frames against their truth). Submodules are imported on first use so ``import transgrasp.evaluation``
+stays light.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The detector as a :class:`~transgrasp.training.Task`, its run config, and Table-I evaluation.
+"""The detector as a :class:`~transgrasp.training.Task` and its run config (Table I: :mod:`transgrasp.evaluation.det`).
 
 A det run YAML has three sections: ``model:`` (:class:`DetModelConfig`), ``data:`` (:class:`DetDataConfig`)
 and ``train:`` (:class:`TrainConfig`).
@@ -17,8 +17,7 @@ import torch
 from torch import nn
 
 from transgrasp.core.config import load_layered
-from transgrasp.core.errors import InputError
-from transgrasp.core.instances import Instances
+from transgrasp.evaluation.det import gt_view, predict_dataset
 from transgrasp.perception.config import DetModelConfig, resolve_model_config
 from transgrasp.perception.data import (
     AugmentConfig,
@@ -26,23 +25,12 @@ from transgrasp.perception.data import (
     augment_example,
     example_from_sample,
     example_to_tensors,
-    image_to_tensor,
 )
-from transgrasp.perception.inference import detections_to_instances
 from transgrasp.perception.model import build_detector
 from transgrasp.training.config import TrainConfig
 from transgrasp.training.loop import MapDataset, Task
 
-__all__ = [
-    "TABLE_KEYS",
-    "DetDataConfig",
-    "DetRunConfig",
-    "DetTask",
-    "evaluate_detector",
-    "gt_view",
-    "load_run_config",
-    "predict_dataset",
-]
+__all__ = ["DetDataConfig", "DetRunConfig", "DetTask", "load_run_config"]
 
 
 @dataclass
@@ -78,47 +66,6 @@ class DetRunConfig:
 def load_run_config(paths: Sequence[str | Path], overrides: Sequence[str] = ()) -> DetRunConfig:
     """Defaults, then each YAML file deep-merged in order (later files win), then ``a.b=value`` overrides."""
     return load_layered(DetRunConfig, paths, overrides)
-
-
-def gt_view(sample: Any, label_mode: str) -> Any:
-    """The ground truth a detector trained with ``label_mode`` is scored against (a Sample of its targets)."""
-    keep = _kept_indices(sample, label_mode)
-    if label_mode == "transparent":
-        labels, names = np.ones(len(keep), dtype=np.int64), ("transparent",) * len(keep)
-    else:
-        labels, names = sample.labels[keep], tuple(sample.label_names[i] for i in keep)
-    return dataclasses.replace(
-        sample,
-        masks=sample.masks[keep],
-        labels=labels,
-        object_ids=sample.object_ids[keep],
-        label_names=names,
-        transparent=sample.transparent[keep],
-        iscrowd=sample.iscrowd[keep],
-    )
-
-
-def _kept_indices(sample: Any, label_mode: str) -> np.ndarray:
-    masks = np.asarray(sample.masks, dtype=bool)
-    keep = ~np.asarray(sample.iscrowd, dtype=bool) & masks.any(axis=(1, 2))
-    if label_mode == "transparent":
-        keep &= np.asarray(sample.transparent, dtype=bool)
-    return np.flatnonzero(keep)
-
-
-@torch.no_grad()
-def predict_dataset(
-    model: nn.Module, samples: Sequence[Any], cfg: DetModelConfig, device: torch.device, progress: Any = None
-) -> list[Instances]:
-    """Run an eval-mode detector on every sample's RGB, one image at a time."""
-    out = []
-    for s in samples:
-        img = image_to_tensor(s.rgb).to(device)
-        pred = model([img])[0]
-        out.append(detections_to_instances(pred, s.image_size, cfg.score_threshold, cfg.mask_threshold))
-        if progress is not None:
-            progress()
-    return out
 
 
 class DetTask(Task):
@@ -176,18 +123,3 @@ class DetTask(Task):
         return {k: float(v) for k, v in evaluate_detections(gts, dets).items()}
 
 
-TABLE_KEYS = ("ap_box", "ap_mask", "boundary_iou_ap", "boundary_f")
-"""Metrics of the Table I output, in percent."""
-
-
-def evaluate_detector(
-    segmenter: Any, samples: Sequence[Any], label_mode: str = "transparent", progress: Any = None
-) -> dict[str, float]:
-    """All detection metrics (percent) of a :class:`~transgrasp.perception.Segmenter` on ground-truth samples."""
-    from transgrasp.evaluation.det_metrics import evaluate_detections
-
-    if len(samples) == 0:
-        raise InputError("no images to evaluate; check --data")
-    dets = predict_dataset(segmenter.model, samples, segmenter.config, segmenter.device, progress)
-    gts = [gt_view(s, label_mode) for s in samples]
-    return {k: float(v) for k, v in evaluate_detections(gts, dets).items()}

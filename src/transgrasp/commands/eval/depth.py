@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     from transgrasp.datasets import open_dataset
     from transgrasp.datasets.split import Subset, split_dataset
     from transgrasp.depth import ClassicalCompleter, Completer
-    from transgrasp.depth.evaluate import RAW, evaluate_methods, format_table
+    from transgrasp.evaluation.depth import RAW, evaluate_methods, format_table
     from transgrasp.evaluation.depth_metrics import CLEARGRASP_EVAL_SIZE
 
     # a pipe or log file gets the full-width table rather than one wrapped at 80 columns

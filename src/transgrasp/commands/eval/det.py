@@ -58,8 +58,8 @@ def run(args: argparse.Namespace) -> int:
     from transgrasp.core.io import atomic_save_json, check_output_path
     from transgrasp.datasets import open_dataset
     from transgrasp.datasets.split import split_dataset
+    from transgrasp.evaluation.det import TABLE_KEYS, evaluate_detector
     from transgrasp.perception import Segmenter, variant_name
-    from transgrasp.training.det import TABLE_KEYS, evaluate_detector
 
     check_output_path(args.out)
     if args.max_images < 0:

@@ -41,6 +41,12 @@ def _completer(weights: Path | None) -> Any:
     return Completer.from_pretrained(weights)  # None: the shipped model, or a clear error
 
 
+def _pipeline(**settings: Any) -> Any:
+    from transgrasp.pipeline import Pipeline, PipelineConfig
+
+    return Pipeline(PipelineConfig(**settings))
+
+
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.progress import track
@@ -49,8 +55,8 @@ def run(args: argparse.Namespace) -> int:
     from transgrasp.core.errors import InputError
     from transgrasp.core.io import atomic_save_json, check_output_path
     from transgrasp.datasets import open_dataset
+    from transgrasp.evaluation.grasp import evaluate_grasp_quality
     from transgrasp.grasp.config import load_grasp_config
-    from transgrasp.grasp.evaluate import evaluate_grasp_quality
     from transgrasp.grasp.refine import ScoreWeights
 
     check_output_path(args.out)
@@ -62,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     ds = open_dataset(args.data, kind=args.kind)
     completer = _completer(args.depth_weights) if args.depth == "completed" else None
     result = evaluate_grasp_quality(
-        ds, depth=args.depth, completer=completer, sampler=cfg.sampler, refine=cfg.refine, test=args.test,
+        ds, _pipeline, depth=args.depth, completer=completer, sampler=cfg.sampler, refine=cfg.refine, test=args.test,
         limit=args.limit, progress=lambda it: track(list(it), description="grasp eval"),
         object_model="off" if args.no_model else "revolution",
     )

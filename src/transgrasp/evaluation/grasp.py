@@ -6,6 +6,9 @@ antipodal candidates (the raw, task-agnostic ranking), refine them, and measure 
 grasps against the ground-truth frame from ``meta.json`` (``T_world_cam``, objects'
 ``T_world_obj``, ``upright``, ``dims``) — or, where a sample carries no poses, against the
 frame fitted to its ground-truth depth.
+
+The evaluators sit below the pipeline's floor, so the caller hands in the pipeline's constructor
+(``make_pipeline``); the settings the evaluation needs are chosen here.
 """
 
 from __future__ import annotations
@@ -72,6 +75,7 @@ def ground_truth_objects(meta: dict[str, Any]) -> tuple[dict[int, GroundTruthObj
 
 def evaluate_grasp_quality(
     dataset: Any,
+    make_pipeline: Callable[..., Any],
     *,
     depth: DepthSource = "gt",
     completer: Callable[..., np.ndarray] | None = None,
@@ -90,6 +94,9 @@ def evaluate_grasp_quality(
 
     Args:
         dataset: a :mod:`transgrasp.datasets` reader (``__len__``, ``__getitem__`` -> Sample).
+        make_pipeline: builds the pipeline from :class:`~transgrasp.pipeline.PipelineConfig` fields given as
+            keywords (those not given keep their defaults), e.g.
+            ``lambda **settings: Pipeline(PipelineConfig(**settings))``.
         depth: which depth the grasp stage sees; the sensor's frame holds the raw depth (``gt``: the true depth,
             the upper bound) — it is what the object models take their evidence from.
         completer: ``completer(rgb, depth_raw_m, edge_map, masks) -> depth_m`` for ``depth="completed"``.
@@ -103,7 +110,6 @@ def evaluate_grasp_quality(
     """
     from transgrasp.core.frame import RGBDFrame
     from transgrasp.datasets import instances_from_masks
-    from transgrasp.pipeline import Pipeline, PipelineConfig
 
     if depth not in ("gt", "raw", "completed"):
         raise InputError(f"depth must be gt, raw or completed, got {depth!r}")
@@ -115,11 +121,15 @@ def evaluate_grasp_quality(
     # raw depth: the user's default path (the models' depth inside the masks, the raw depth elsewhere); the
     # ground-truth and the completed depth are handed in as they are
     use_models = depth == "raw" and object_model != "off"
-    pipe = Pipeline(PipelineConfig(
-        segmentation="given", depth="model" if use_models else "given", depth_fallback="raw",
-        object_model=object_model, normals="knn", plan=False,
-        sampler=sampler or PipelineConfig().sampler, refine=refine or RefineConfig(),
-    ))
+    settings: dict[str, Any] = {
+        "segmentation": "given", "depth": "model" if use_models else "given", "depth_fallback": "raw",
+        "object_model": object_model, "normals": "knn", "plan": False,
+    }
+    if sampler is not None:  # else the pipeline's own default sampler
+        settings["sampler"] = sampler
+    if refine is not None:
+        settings["refine"] = refine
+    pipe = make_pipeline(**settings)
     rows: list[dict[str, Any]] = []
     skipped: dict[str, int] = {}
     refused: dict[str, int] = {}
