@@ -17,7 +17,7 @@ import numpy as np
 
 from _common import parse_out, peak_rss_mb, write
 from transgrasp.core.camera import CameraIntrinsics
-from transgrasp.grasp.gripper import TablePlane
+from transgrasp.geometry import TablePlane
 from transgrasp.shape import RevolutionModel, fit_standing_revolution
 
 REAL = Path(__file__).resolve().parents[1].parent / "shared" / "real" / "tracebot_d435"

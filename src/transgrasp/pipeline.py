@@ -39,6 +39,7 @@ from transgrasp.execution.config import ExecutionConfig
 from transgrasp.geometry import (
     ObjectGeometry,
     PointCloud,
+    TablePlane,
     backproject,
     fit_object_frame,
     fit_plane_ransac,
@@ -49,7 +50,6 @@ from transgrasp.grasp import (
     Refusal,
     SamplerConfig,
     ScoredGrasps,
-    TablePlane,
     sample_antipodal_grasps,
     score_grasps,
     vessel_com,

@@ -18,8 +18,8 @@ from hypothesis import strategies as st
 
 from transgrasp.core import InputError
 from transgrasp.core.grasp import Grasp, GraspGroup
-from transgrasp.geometry import ObjectGeometry, PointCloud, fit_object_frame
-from transgrasp.grasp import RefineConfig, Refusal, SamplerConfig, TablePlane, sample_antipodal_grasps, score_grasps
+from transgrasp.geometry import ObjectGeometry, PointCloud, TablePlane, fit_object_frame
+from transgrasp.grasp import RefineConfig, Refusal, SamplerConfig, sample_antipodal_grasps, score_grasps
 
 SAMPLER = SamplerConfig(n_seeds=16, n_approaches=4, max_evaluated=128, max_candidates=32)
 REFINE = RefineConfig(top_k=2)

@@ -8,7 +8,7 @@ from pipeline_scene import look_at
 
 from transgrasp.core import CameraIntrinsics, RGBDFrame, RigidTransform
 from transgrasp.datasets import instances_from_masks
-from transgrasp.grasp import TablePlane
+from transgrasp.geometry import TablePlane
 from transgrasp.labware.catalogue import make_vessel
 from transgrasp.pipeline import Pipeline, PipelineConfig
 from transgrasp.sim.labware_adapter import vessel_to_body

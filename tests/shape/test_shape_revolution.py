@@ -7,7 +7,7 @@ import pytest
 
 from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.errors import InputError
-from transgrasp.grasp.gripper import TablePlane
+from transgrasp.geometry import TablePlane
 from transgrasp.shape import NoModel, RevolutionModel, ShapeConfig, fit_standing_revolution
 
 K = CameraIntrinsics(fx=600.0, fy=600.0, cx=319.5, cy=239.5, width=640, height=480)

@@ -33,8 +33,9 @@ from transgrasp.core.frame import RGBDFrame
 from transgrasp.core.instances import Instances
 from transgrasp.core.io import read_depth_png, read_rgb
 from transgrasp.core.transform import RigidTransform
+from transgrasp.geometry import TablePlane
 
-__all__ = ["ObjectTruth", "RealFrames", "RealSample", "SupportPlane", "load_real", "read_sources_line"]
+__all__ = ["ObjectTruth", "RealFrames", "RealSample", "load_real", "read_sources_line"]
 
 PLAIN_LAYOUT = "FOLDER/image.png (or rgb.png, color.png), FOLDER/depth.png (uint16 mm, 0 = missing), " \
     "FOLDER/camera_intrinsics.yaml (fx fy cx cy xres yres)"
@@ -49,34 +50,6 @@ REAL_LAYOUTS = (
 CLEARGRASP_SOURCE = "ClearGrasp real D415 capture (Sajjan et al. 2020), GitHub gajdosech2/cleargrasp, " \
     "data/sample_dataset/my-val/d415"
 _RGB_NAMES = ("image.png", "rgb.png", "color.png", "image.jpg", "rgb.jpg", "color.jpg")
-
-
-@dataclass(frozen=True)
-class SupportPlane:
-    """The bench the objects stand on: ``height(p) = normal · p + offset_m`` (metres), > 0 above it.
-
-    ``normal`` is the unit "up" direction in ``frame`` (from the bench toward the camera side), the same
-    convention as :class:`transgrasp.grasp.TablePlane`.
-    """
-
-    normal: np.ndarray
-    offset_m: float
-    frame: str = "cam"
-
-    def __post_init__(self) -> None:
-        n = np.asarray(self.normal, dtype=np.float64).reshape(-1)
-        if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
-            raise InputError(f"support plane normal must be a finite non-zero 3-vector, got {self.normal!r}")
-        scale = float(np.linalg.norm(n))
-        object.__setattr__(self, "normal", n / scale)
-        object.__setattr__(self, "offset_m", float(self.offset_m) / scale)
-
-    def height_of(self, points: np.ndarray) -> np.ndarray:
-        """Signed height (metres) of points (..., 3) above the plane."""
-        return np.asarray(points, dtype=np.float64) @ self.normal + self.offset_m
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"frame": self.frame, "normal": self.normal.tolist(), "offset_m": self.offset_m}
 
 
 @dataclass(frozen=True)
@@ -161,7 +134,7 @@ class RealSample:
     object_names: tuple[str, ...]
     depth_gt_m: np.ndarray | None = None
     truths: tuple[ObjectTruth, ...] = ()
-    support_plane: SupportPlane | None = None
+    support_plane: TablePlane | None = None
     source: str = ""
     meta: dict[str, Any] = field(default_factory=dict)
 

@@ -34,8 +34,9 @@ from transgrasp.core.errors import InputError
 from transgrasp.core.frame import RGBDFrame
 from transgrasp.core.io import cv2, read_depth_png, read_rgb
 from transgrasp.core.transform import RigidTransform
-from transgrasp.datasets.real import ObjectTruth, RealSample, SupportPlane
+from transgrasp.datasets.real import ObjectTruth, RealSample
 from transgrasp.datasets.sample import require_dir, require_file
+from transgrasp.geometry import TablePlane
 
 __all__ = ["TRACEBOT_SOURCE", "RevolutionAxis", "TracebotDataset", "render_depth", "revolution_axis"]
 
@@ -457,7 +458,7 @@ class TracebotDataset:
             object_names=tuple(names),
             depth_gt_m=depth_gt,
             truths=tuple(truths),
-            support_plane=SupportPlane(normal, offset, "cam") if objs else None,
+            support_plane=TablePlane(normal, offset, "cam") if objs else None,
             source=TRACEBOT_SOURCE,
             meta={
                 "layout": "tracebot",

@@ -23,8 +23,7 @@ from transgrasp.core.errors import InputError, TransGraspError
 from transgrasp.core.grasp import Grasp
 from transgrasp.core.transform import RigidTransform
 from transgrasp.evaluation.grasp_quality import approach_error, compare_top1, height_offset, ideal_mode
-from transgrasp.geometry import fit_object_frame
-from transgrasp.grasp.gripper import TablePlane
+from transgrasp.geometry import TablePlane, fit_object_frame
 from transgrasp.grasp.object import object_cloud
 from transgrasp.grasp.refine import RefineConfig, Refusal
 from transgrasp.grasp.sampler import SamplerConfig

@@ -1,4 +1,4 @@
-"""Camera geometry: back-projection, projection, normals, object frames."""
+"""Camera geometry: back-projection, projection, normals, object frames, the support plane."""
 
 from transgrasp.geometry.fitting import (
     ObjectGeometry,
@@ -11,11 +11,13 @@ from transgrasp.geometry.fitting import (
     pca_frame,
 )
 from transgrasp.geometry.normals import knn_normals, normals_from_depth, orient_toward
+from transgrasp.geometry.plane import TablePlane
 from transgrasp.geometry.projection import backproject, check_mask, pixel_grid, project
 
 __all__ = [
     "ObjectGeometry",
     "PointCloud",
+    "TablePlane",
     "axis_from_normals",
     "axis_line_from_normals",
     "backproject",

@@ -9,6 +9,7 @@ Typical use (camera frame)::
     choice = scored.choose()                              # Grasp, or Refusal(reasons)
 """
 
+from transgrasp.geometry import TablePlane
 from transgrasp.grasp.adapters import (
     CGN_GRIPPER_DEPTH_M,
     from_contact_graspnet_poses,
@@ -21,7 +22,6 @@ from transgrasp.grasp.com import com_on_axis, vessel_com
 from transgrasp.grasp.contacts import JawContacts, jaw_contacts
 from transgrasp.grasp.gripper import (
     GripperConfig,
-    TablePlane,
     count_points_between_fingers,
     gripper_collides,
     gripper_collisions,

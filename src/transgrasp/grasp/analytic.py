@@ -16,8 +16,7 @@ import numpy as np
 
 from transgrasp.core.errors import InputError
 from transgrasp.core.transform import RigidTransform
-from transgrasp.geometry import PointCloud
-from transgrasp.grasp.gripper import TablePlane
+from transgrasp.geometry import PointCloud, TablePlane
 
 __all__ = ["CylinderScene", "cylinder_scene", "transform_scene"]
 

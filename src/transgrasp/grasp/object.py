@@ -12,8 +12,7 @@ import numpy as np
 from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.errors import InputError
 from transgrasp.core.grasp import Grasp, GraspGroup
-from transgrasp.geometry import ObjectGeometry, PointCloud, backproject, fit_object_frame, knn_normals
-from transgrasp.grasp.gripper import TablePlane
+from transgrasp.geometry import ObjectGeometry, PointCloud, TablePlane, backproject, fit_object_frame, knn_normals
 from transgrasp.grasp.refine import RefineConfig, Refusal, ScoredGrasps, score_grasps
 from transgrasp.grasp.sampler import SamplerConfig, sample_antipodal_grasps, voxel_downsample
 

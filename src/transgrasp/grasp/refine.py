@@ -33,9 +33,9 @@ import numpy as np
 from transgrasp.core.config import from_dict
 from transgrasp.core.errors import FrameMismatchError, InputError
 from transgrasp.core.grasp import Grasp, GraspGroup
-from transgrasp.geometry import ObjectGeometry, PointCloud
+from transgrasp.geometry import ObjectGeometry, PointCloud, TablePlane
 from transgrasp.grasp.contacts import jaw_contacts, revolution_contact_cloud
-from transgrasp.grasp.gripper import GripperConfig, TablePlane, gripper_collides
+from transgrasp.grasp.gripper import GripperConfig, gripper_collides
 from transgrasp.grasp.quality import (
     angle_score,
     antipodal_score,

@@ -30,10 +30,10 @@ from scipy.spatial import cKDTree
 
 from transgrasp.core.errors import FrameMismatchError, InputError
 from transgrasp.core.grasp import GraspGroup
-from transgrasp.geometry import ObjectGeometry, PointCloud, fit_object_frame
+from transgrasp.geometry import ObjectGeometry, PointCloud, TablePlane, fit_object_frame
 from transgrasp.geometry.fitting import MAX_COORDINATE_M
 from transgrasp.grasp.contacts import jaw_contacts, revolution_contact_cloud
-from transgrasp.grasp.gripper import GripperConfig, TablePlane, gripper_collides, local_planes
+from transgrasp.grasp.gripper import GripperConfig, gripper_collides, local_planes
 
 __all__ = [
     "AntipodalSampler",
