@@ -1,4 +1,4 @@
-"""Labware vessels (:mod:`transgrasp.labware`) as twin bodies.
+"""Labware vessels (:mod:`transgrasp.labware`) as MuJoCo bodies: the one builder of the twin and of synth's settling.
 
 Convention
 ----------
@@ -29,6 +29,7 @@ def vessel_to_body(
     with_visual: bool = False,
     sectors: int = 12,
     tol_m: float = 1e-3,
+    mass: Any = None,
 ) -> SimBody:
     """A :class:`SimBody` of ``vessel`` filled to ``fill_fraction`` (of its nominal capacity).
 
@@ -39,6 +40,10 @@ def vessel_to_body(
     polygon's deviation). Mass: glass + liquid as one
     rigid body (``vessel.mass_properties(fill)``); the liquid's free surface (radius, depth, freeboard)
     is kept for the slosh model.
+
+    ``mass``: the glass-plus-liquid :class:`~transgrasp.labware.vessel.MassProperties` of a liquid that is not the
+    upright one ``vessel.mass_properties(fill)`` describes (synth's lying vessels, levelled in the world); the
+    free-surface fields then stay 0, as they describe an upright liquid.
     """
     if not 0.0 <= fill_fraction <= 1.0:
         raise InputError(f"fill_fraction must be in [0, 1], got {fill_fraction}")
@@ -46,9 +51,10 @@ def vessel_to_body(
         ConvexPiece(np.asarray(p.vertices_m, dtype=np.float64), str(p.name))
         for p in vessel.collision_pieces(sectors=sectors, tol_m=tol_m)
     )
-    mp = vessel.mass_properties(fill_fraction)
-    liquid_top = float(vessel.liquid_height_m(fill_fraction)) if fill_fraction > 0 else 0.0
-    depth = liquid_top - float(vessel.inner_bottom_m) if fill_fraction > 0 else 0.0
+    mp = vessel.mass_properties(fill_fraction) if mass is None else mass
+    upright_liquid = mass is None and fill_fraction > 0
+    liquid_top = float(vessel.liquid_height_m(fill_fraction)) if upright_liquid else 0.0
+    depth = liquid_top - float(vessel.inner_bottom_m) if upright_liquid else 0.0
     radius = float(vessel.inner_radius_at(liquid_top)) if depth > 0 else 0.0
     vis_v = vis_f = None
     if with_visual:

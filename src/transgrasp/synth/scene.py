@@ -253,16 +253,10 @@ def _sample_liquid(rng: np.random.Generator, cfg: SceneConfig) -> dict[str, Any]
     return {"kind": "opaque", "rgb": hue.tolist(), "ior": WATER_IOR, "sigma_a_per_m": [0.0, 0.0, 0.0]}
 
 
-def _vessel_body(vessel: Any, object_id: int, fill: float, mp: Any, name: str) -> Any:
-    """MuJoCo body of a vessel: its convex collision pieces and glass + liquid mass properties at ``fill``."""
-    from transgrasp.sim import ConvexPiece, SimBody
-
-    pieces = tuple(ConvexPiece(np.asarray(p.vertices_m, dtype=np.float64), name=p.name)
-                   for p in vessel.collision_pieces())
-    T0 = RigidTransform(np.eye(3), np.zeros(3), from_frame="obj", to_frame="world")
-    return SimBody(name=name, object_id=object_id, pieces=pieces, mass_kg=float(mp.mass_kg),
-                   com_obj=np.asarray(mp.com_m, dtype=np.float64), inertia_obj=np.asarray(mp.inertia_kg_m2),
-                   T_world_obj=T0, fill_fraction=float(fill), rim_height_m=float(vessel.rim_height_m))
+#: Settling uses labware's default collision resolution (20 sectors, 0.3 mm wall bands), finer than the twin's
+#: trial default (12 sectors, 1 mm); kept so that every generated sample keeps its bytes.
+SETTLE_SECTORS = 20
+SETTLE_TOL_M = 3e-4
 
 
 #: Margin (m) between a lying vessel's free surface and the lowest point of its mouth.
@@ -339,7 +333,10 @@ def _vessel_object(rng: np.random.Generator, cfg: SceneConfig, object_id: int, u
     mp = _mass_with(vessel, fill, None if level is None else level[0])
     pieces = vessel_pieces(vessel, object_id, fill, glass_ior, liquid, level)
     T0 = RigidTransform(np.eye(3), np.zeros(3), from_frame="obj", to_frame="world")
-    body = _vessel_body(vessel, object_id, fill, mp, name)
+    from transgrasp.sim.labware_adapter import vessel_to_body
+
+    body = vessel_to_body(vessel, object_id=object_id, fill_fraction=fill, T_world_obj=T0, name=name,
+                          sectors=SETTLE_SECTORS, tol_m=SETTLE_TOL_M, mass=None if level is None else mp)
     if liquid is not None:
         liquid = {**liquid, "ior": WATER_IOR}
     return SceneObject(
