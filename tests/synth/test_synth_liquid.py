@@ -12,7 +12,8 @@ from transgrasp.synth.camera import d435_intrinsics
 from transgrasp.synth.config import SynthConfig
 from transgrasp.synth.generate import sample_rng
 from transgrasp.synth.liquid import spill_level, tilted_liquid_mesh, volume_below
-from transgrasp.synth.scene import holds_liquid_lying, sample_scene
+from transgrasp.synth.scene import sample_scene
+from transgrasp.synth.vessels import holds_liquid_lying
 
 
 def _closed_cylinder() -> trimesh.Trimesh:

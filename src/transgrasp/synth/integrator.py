@@ -12,7 +12,7 @@ Three costs of the built-in integrators on our scenes, measured on a 9-object cl
   interface (the geometric normal points along the ray) is weighted by Beer–Lambert
   ``exp(-sigma_a * t)`` over its length ``t`` (between the two surface points). The liquid
   meshes are closed and their normals point out of the liquid
-  (:func:`transgrasp.synth.scene.vessel_pieces`), so that is exactly the length travelled inside.
+  (:func:`transgrasp.synth.vessels.vessel_pieces`), so that is exactly the length travelled inside.
 - Mitsuba's ``dielectric`` stores its IOR as a compile-time constant, so every scene (a new
   random IOR per vessel) compiled a new megakernel (~0.8 s). Here every smooth dielectric
   interface is handled in the integrator with its relative IOR read from a per-shape table

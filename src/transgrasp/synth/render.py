@@ -8,7 +8,7 @@ Nested dielectrics
 Mitsuba's ``dielectric`` is an *interface*: ``int_ior`` on the side the normal points
 away from, ``ext_ior`` on the side it points to. A liquid inside glass therefore is not a
 second closed dielectric inside the glass solid (coincident surfaces with the wrong IOR
-pairs), but three interfaces, built by :func:`transgrasp.synth.scene.vessel_pieces`:
+pairs), but three interfaces, built by :func:`transgrasp.synth.vessels.vessel_pieces`:
 glass/air (the glass surface where it is dry), liquid/glass (the wetted inner wall,
 normals out of the liquid, ``int_ior = 1.33``, ``ext_ior`` = the glass IOR) and liquid/air
 (the free surface). Colour comes from Beer–Lambert absorption in a ``homogeneous``
