@@ -148,6 +148,32 @@ def test_all_missing_depth_is_a_refusal_not_an_error(tmp_path, scene):
     assert doc["status"] == "refused" and any("no valid pixel" in r for r in doc["reasons"])
 
 
+def test_the_resolved_config_is_saved_beside_the_result(tmp_path, scene):
+    from transgrasp.core.config import load_yaml
+    from transgrasp.pipeline import PipelineConfig
+
+    frame, inst, depth = scene
+    tio.write_rgb(tmp_path / "rgb.png", frame.rgb)
+    tio.cv2().imwrite(str(tmp_path / "depth.png"), np.round(depth * 1000).astype(np.uint16))
+    K = frame.intrinsics
+    (tmp_path / "k.json").write_text(
+        json.dumps({"fx": K.fx, "fy": K.fy, "cx": K.cx, "cy": K.cy, "width": K.width, "height": K.height})
+    )
+    _ids_png(tmp_path / "ids.png", inst.masks[0])
+    inputs = ["--rgb", str(tmp_path / "rgb.png"), "--depth", str(tmp_path / "depth.png"),
+              "--intrinsics", str(tmp_path / "k.json"), "--masks", str(tmp_path / "ids.png"), "--depth-source", "raw",
+              "--no-report"]
+    out = tmp_path / "out"
+    assert main(["grasp", *inputs, "--set", "refine.gates.max_tilt_deg=20", "--out", str(out)]) == 0
+    saved = load_yaml(PipelineConfig, out / "config.yaml")
+    assert saved.segmentation == "given" and saved.depth == "raw" and saved.refine.gates.max_tilt_deg == 20
+    assert (out / "result.json").is_file()
+    # fed back as --config, the same flags resolve to the same config
+    again = tmp_path / "again"
+    assert main(["grasp", *inputs, "--config", str(out / "config.yaml"), "--out", str(again)]) == 0
+    assert load_yaml(PipelineConfig, again / "config.yaml") == saved
+
+
 def test_malformed_input_is_a_clear_error(tmp_path, capsys):
     (tmp_path / "rgb.png").write_bytes(b"garbage")
     code = main(

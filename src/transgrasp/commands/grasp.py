@@ -5,7 +5,8 @@ Reads PNG/JPG colour, 16-bit PNG / EXR / NPY depth and intrinsics as yaml/json/n
 ``--out``: ``result.json``, ``grasps.npy`` (graspnetAPI layout, score = S_final),
 ``depth_completed.png`` (16-bit, metres x ``depth_scale`` given in result.json), ``depth_source.png``
 (8-bit: 0 missing, 1 measured, 2 object model, 3 completed by the network/classical fill),
-``instances.png`` (16-bit instance ids matching ``objects``), ``report.png`` and ``report.html``.
+``instances.png`` (16-bit instance ids matching ``objects``), ``report.png``, ``report.html`` and
+``config.yaml`` (the resolved pipeline config the run used: the ``--config`` file, flags and ``--set`` applied).
 A refusal is a normal outcome (exit code 0, ``status: refused`` with reasons); malformed
 input is an error (exit code 2).
 """
@@ -15,6 +16,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 from typing import Any
+
+CONFIG_NAME = "config.yaml"
+"""The resolved :class:`~transgrasp.pipeline.PipelineConfig` of a run, beside ``result.json``."""
 
 
 def register(sub: Any) -> None:
@@ -85,7 +89,7 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from transgrasp.core.config import apply_overrides, load_yaml
+    from transgrasp.core.config import apply_overrides, load_yaml, save_yaml
     from transgrasp.core.errors import InputError
     from transgrasp.core.io import check_output_path, ensure_output_dir
     from transgrasp.frame_io import capture_realsense, instances_from_id_image, load_frame, load_transform
@@ -144,6 +148,8 @@ def run(args: argparse.Namespace) -> int:
         result = pipe(frame, instances=instances, target=target)
     result.notes[:0] = notes
     files = write_outputs(result, args.out, report=not args.no_report, all_objects=args.all)
+    files["config"] = args.out / CONFIG_NAME
+    save_yaml(pipe.config, files["config"])
     _print_summary(console, result, files)
     return 0
 
