@@ -11,7 +11,8 @@ import trimesh
 from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.errors import InputError
 from transgrasp.core.transform import RigidTransform
-from transgrasp.datasets.real import ObjectTruth, RealSample, load_real
+from transgrasp.datasets.real import load_real
+from transgrasp.datasets.real_sample import ObjectTruth, RealSample
 from transgrasp.datasets.tracebot import (
     TracebotDataset,
     parse_associations,

@@ -12,7 +12,7 @@ import pytest
 from transgrasp.cli import main
 from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.grasp import Grasp
-from transgrasp.datasets.real import ObjectTruth
+from transgrasp.datasets.real_sample import ObjectTruth
 from transgrasp.evaluation.real import (
     angle_to_axis_deg,
     depth_scores,

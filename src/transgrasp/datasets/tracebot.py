@@ -34,7 +34,7 @@ from transgrasp.core.errors import InputError
 from transgrasp.core.frame import RGBDFrame
 from transgrasp.core.io import cv2, read_depth_png, read_rgb
 from transgrasp.core.transform import RigidTransform
-from transgrasp.datasets.real import ObjectTruth, RealSample
+from transgrasp.datasets.real_sample import ObjectTruth, RealSample
 from transgrasp.datasets.sample import require_dir, require_file
 from transgrasp.geometry import TablePlane
 
@@ -331,7 +331,7 @@ class _Mesh:
 
 
 class TracebotDataset:
-    """Tracebot frames as :class:`~transgrasp.datasets.real.RealSample`, truth rendered on access.
+    """Tracebot frames as :class:`~transgrasp.datasets.real_sample.RealSample`, truth rendered on access.
 
     Args:
         root: the Tracebot folder (``ROOT`` in the module docstring).

@@ -53,7 +53,7 @@ __all__ = [
 
 
 class AxisTruth(Protocol):
-    """What a true object offers (:class:`transgrasp.datasets.real.ObjectTruth` has it); fields may be None."""
+    """What a true object offers (:class:`transgrasp.datasets.real_sample.ObjectTruth` has it); fields may be None."""
 
     axis_cam: np.ndarray | None
     centre_cam: np.ndarray | None
@@ -344,7 +344,7 @@ def score_frame(
 
 def score_result(sample: Any, result: Any, detect_iou: float = 0.5) -> dict[str, Any]:
     """:func:`score_frame` of a :class:`~transgrasp.pipeline.PipelineResult` on a
-    :class:`~transgrasp.datasets.real.RealSample` (duck-typed: evaluation does not import either room)."""
+    :class:`~transgrasp.datasets.real_sample.RealSample` (duck-typed: evaluation does not import either room)."""
     refusal = getattr(result, "refusal", None)
     scores = score_frame(
         true_masks=sample.masks,
