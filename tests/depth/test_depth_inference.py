@@ -10,6 +10,7 @@ import torch
 import yaml
 from depth_toys import TINY, toy_intrinsics, toy_scene
 
+from transgrasp.checkpoint import save_weights
 from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.config import to_dict
 from transgrasp.core.errors import CheckpointError, InputError
@@ -23,7 +24,6 @@ from transgrasp.depth import (
     completed_point_cloud,
     fill_region,
 )
-from transgrasp.training.checkpoint import save_weights
 
 
 def _completer(fusion: str = "egag", **completer_kw) -> Completer:
@@ -213,7 +213,7 @@ def test_inpaint_fills_a_ramp_and_classical_completer_signature():
 def test_evaluate_methods_table_entries():
     from depth_toys import toy_sample
 
-    from transgrasp.depth.evaluate import METRIC_KEYS, evaluate_methods
+    from transgrasp.evaluation.depth import METRIC_KEYS, evaluate_methods
     from transgrasp.evaluation.depth_metrics import evaluate_depth
 
     samples = [toy_sample(20), toy_sample(21)]

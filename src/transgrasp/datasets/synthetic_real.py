@@ -45,7 +45,8 @@ import numpy as np
 from transgrasp.core.errors import InputError
 from transgrasp.core.frame import RGBDFrame
 from transgrasp.core.transform import RigidTransform
-from transgrasp.datasets.real import ObjectTruth, RealFrames, RealSample, SupportPlane
+from transgrasp.datasets.real_sample import ObjectTruth, RealFrames, RealSample
+from transgrasp.geometry.plane import TablePlane
 from transgrasp.datasets.synthetic import list_samples, read_sample
 
 __all__ = ["PROFILE_SAMPLES", "SYNTHETIC_LAYOUT", "is_synthetic_root", "is_synthetic_sample", "synthetic_frames",
@@ -150,7 +151,7 @@ def synthetic_sample(root: str | Path, sample_id: str) -> RealSample:
     support = None
     if T_world_cam is not None:
         # height above the bench (world z = 0): z_world(p_cam) = (R^T e_z) . p_cam + t_z
-        support = SupportPlane(T_world_cam.rotation.T @ _WORLD_UP, float(T_world_cam.translation[2]), "cam")
+        support = TablePlane(T_world_cam.rotation.T @ _WORLD_UP, float(T_world_cam.translation[2]), "cam")
     opaque = [{"id": int(i), "category": str(c), "pixels": int(m.sum())}
               for i, c, m, t in zip(ids, s.label_names, s.masks, transparent) if not t]
     return RealSample(

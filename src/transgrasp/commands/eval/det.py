@@ -38,9 +38,9 @@ def register(sub: Any) -> None:
 
 
 def _run_data_config(weights: Path) -> Any:
+    from transgrasp.checkpoint import resolve_weights_path
     from transgrasp.core.errors import CheckpointError, InputError
     from transgrasp.perception.inference import config_beside
-    from transgrasp.training.checkpoint import resolve_weights_path
     from transgrasp.training.det import DetRunConfig, load_run_config
 
     try:
@@ -58,8 +58,8 @@ def run(args: argparse.Namespace) -> int:
     from transgrasp.core.io import atomic_save_json, check_output_path
     from transgrasp.datasets import open_dataset
     from transgrasp.datasets.split import split_dataset
+    from transgrasp.evaluation.det import TABLE_KEYS, evaluate_detector
     from transgrasp.perception import Segmenter, variant_name
-    from transgrasp.training.det import TABLE_KEYS, evaluate_detector
 
     check_output_path(args.out)
     if args.max_images < 0:
