@@ -16,7 +16,7 @@ help:
 	@echo "make bench  - set up and run the benchmarks (JSON under benchmarks/results/)"
 	@echo "make lint   - ruff and mypy over the package"
 	@echo "make mutate - mutation testing of the safety-critical modules (slow; report in benchmarks/results/)"
-	@echo "make mutate-gates - the same on the fixed gate subset only (minutes)"
+	@echo "make mutate-gates - the same on the gate subset only (~4 min; CI runs it, exit 1 on a survivor)"
 
 $(STAMP): requirements.txt requirements-dev.txt pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH"; exit 1; }
@@ -46,8 +46,8 @@ clean:
 	rm -rf $(VENV) runs .pytest_cache
 
 # Mutation testing ([tool.mutmut] in pyproject.toml; README "Mutation testing"). One worker, niced: the full run
-# (~45 min on 2 shared cores) is not part of CI; mutate-gates is the fixed gate subset (~5 min cold), which exits 1
-# on a surviving mutant.
+# (~45 min on 2 shared cores) is not part of CI; mutate-gates is the gate subset (GATES in scripts/mutation.py,
+# ~430 mutants, under 4 min cold), which .ci/run runs and which exits 1 on a surviving non-equivalent mutant.
 MUTMUT_JOBS ?= 1
 mutate: setup
 	@test -x $(VENV)/bin/mutmut || $(PIP) install -q -r requirements-dev.txt
