@@ -55,7 +55,8 @@ from transgrasp.grasp import (
     vessel_com,
 )
 from transgrasp.shape import NoModel, RevolutionModel, ShapeConfig, fit_object_model
-from transgrasp.shape.verify import VerifyConfig, check_model, same_object
+from transgrasp.shape.consistency import run_consistency
+from transgrasp.shape.verify import VerifyConfig
 
 __all__ = [
     "DEPTH_SOURCES",
@@ -145,6 +146,12 @@ class ObjectResult:
     choice: Grasp | Refusal | None = None
     model: RevolutionModel | NoModel | None = None
     """The one-view object model, or why there is none (None: not attempted)."""
+    members: list[int] = field(default_factory=list)
+    """The detector's instances this object was made of (more than one: fragments or duplicates merged); empty
+    when the consistency stage did not run."""
+    amodal_mask: np.ndarray | None = None
+    """(H, W) bool, the model's whole silhouette (also where a nearer object hides it) when the consistency stage
+    replaced the detector's mask by the model's outline (the instance mask is then the modal part); else None."""
     skipped: str | None = None
     """Why the object got no grasp analysis (too few points, ...), else None."""
 
@@ -178,7 +185,8 @@ class PipelineResult:
     depth_source_map: np.ndarray | None = None
     """(H, W) uint8 where each completed depth pixel came from: see :data:`DEPTH_SOURCES`."""
     rejected: list[dict[str, Any]] = field(default_factory=list)
-    """Detections the consistency stage dropped: ``box``, ``score``, ``code``, ``reason`` (see shape.verify)."""
+    """Detections the consistency stage dropped: ``box``, ``score``, ``code``, ``reason``, ``stage`` (``precheck``
+    or ``model``; see :mod:`transgrasp.shape.consistency`)."""
 
     @property
     def status(self) -> str:
@@ -211,6 +219,9 @@ class PipelineResult:
                 "n_mask_pixels": obj.n_mask_pixels,
                 "skipped": obj.skipped,
             }
+            if obj.members:
+                entry["detections"] = obj.members
+                entry["mask_source"] = "model" if obj.amodal_mask is not None else "detector"
             if obj.geometry is not None:
                 g = obj.geometry
                 entry.update(
@@ -488,9 +499,10 @@ class Pipeline:
         self, frame: RGBDFrame, inst: Instances, objects: list[ObjectResult], table: TablePlane | None,
         target: int | None, notes: list[str],
     ) -> tuple[Instances, list[ObjectResult], list[dict[str, Any]]]:
-        """A one-view object model per mask (see :mod:`transgrasp.shape`), or the reason there is none; then the
-        consistency stage (:mod:`transgrasp.shape.verify`): fragments merged, detections no vessel on the bench
-        could make dropped. Returns ``(instances, objects, rejected)``, re-indexed when something changed."""
+        """A one-view object model per mask (see :mod:`transgrasp.shape`), or the reason there is none; for the
+        detector's masks the consistency stage (:mod:`transgrasp.shape.consistency`: mask-only pre-check, models,
+        duplicates and fragments merged, what no vessel on the bench could make dropped, masks repaired by the
+        models' silhouettes). Returns ``(instances, objects, rejected)``, re-indexed when something changed."""
         cfg = self.config
         if cfg.object_model == "off" or not cfg.shape.enabled:
             return inst, objects, []
@@ -502,94 +514,37 @@ class Pipeline:
         # every mask's occluders are the other masks; merging fragments leaves the union of all masks as it is
         occupied = np.asarray(inst.masks.any(axis=0), dtype=bool)
 
-        def fit(mask: np.ndarray) -> RevolutionModel | NoModel:
+        def fit(mask: np.ndarray, occupied: np.ndarray = occupied) -> RevolutionModel | NoModel:
             others = occupied & ~mask
             return fit_object_model(mask, frame.intrinsics, table, depth_m=frame.depth_m,
                                     occluders=others if others.any() else None, cfg=cfg.shape)
 
-        for obj in objects:
-            obj.model = fit(inst.masks[obj.index])
         mode = cfg.verify.mode
         active = mode == "on" or (mode == "auto" and cfg.segmentation == "network")
-        if not active or len(inst) == 0:
-            return inst, objects, []
-        if target is not None:
+        if active and target is not None:
             notes.append("a target was named: the consistency stage kept every detection as it is")
+            active = False
+        if not active or len(inst) == 0:
+            for obj in objects:
+                obj.model = fit(inst.masks[obj.index])
             return inst, objects, []
-        plane_ab = (np.asarray(table.normal), float(table.offset_m))
-        # ---- merge fragments: touching detections whose union one vessel explains (at least as well as the
-        # parts), or detections whose models stand at the same place
-        masks = inst.masks.copy()
-        models: list[RevolutionModel | NoModel | None] = [o.model for o in objects]
-        alive = list(range(len(objects)))
-        groups = {i: [i] for i in alive}
-        grown = [ndimage.binary_dilation(m, iterations=3) for m in masks]
-        changed = True
-        budget = 4 * len(objects)  # union fits tried at most (a frame full of touching false detections stays cheap)
-        while changed and budget > 0:
-            changed = False
-            for ii, i in enumerate(alive):
-                for j in alive[ii + 1:]:
-                    mi, mj = models[i], models[j]
-                    same = (isinstance(mi, RevolutionModel) and isinstance(mj, RevolutionModel)
-                            and same_object(mi, mj, cfg.verify))
-                    if not same and not (grown[i] & masks[j]).any():
-                        continue
-                    if budget <= 0:
-                        break
-                    budget -= 1
-                    union = masks[i] | masks[j]
-                    m_union = fit(union)
-                    parts = [m.iou if isinstance(m, RevolutionModel) else 0.0 for m in (mi, mj)]
-                    if not isinstance(m_union, RevolutionModel) or (not same and m_union.iou < max(
-                            cfg.verify.min_iou, min(parts))):
-                        continue
-                    if check_model(m_union, union, frame.depth_m, frame.intrinsics, cfg.verify, plane_ab,
-                                   occupied) is not None:
-                        continue
-                    masks[i], models[i] = union, m_union
-                    grown[i] = ndimage.binary_dilation(union, iterations=3)
-                    groups[i] += groups.pop(j)
-                    alive.remove(j)
-                    changed = True
-                    break
-                if changed:
-                    break
-        if len(alive) < len(objects):
-            new_masks = masks[alive]
-            lead = [max(groups[i], key=lambda k: float(inst.scores[k])) for i in alive]
-            boxes = np.array([_box_of(m) for m in new_masks], dtype=np.float32)
-            merged = Instances(boxes, inst.labels[lead], np.array([inst.scores[groups[i]].max() for i in alive]),
-                               new_masks, inst.edge_map)
-            notes.append(f"consistency: {len(objects) - len(alive)} fragment(s) merged into the detection one "
-                         "vessel explains")
-            new_objects = []
-            for k, i in enumerate(alive):
-                o = ObjectResult(k, int(merged.labels[k]), float(merged.scores[k]), int(new_masks[k].sum()))
-                o.model = models[i]
-                new_objects.append(o)
-            inst, objects = merged, new_objects
-        # ---- drop what no vessel on the bench could make
-        rejected: list[dict[str, Any]] = []
-        keep = []
-        for obj in objects:
-            why = check_model(obj.model, inst.masks[obj.index], frame.depth_m, frame.intrinsics, cfg.verify,
-                              plane_ab, occupied)
-            if why is None:
-                keep.append(obj.index)
-            else:
-                rejected.append({"box": inst.boxes[obj.index].tolist(), "score": obj.score, "code": why[0],
-                                 "reason": why[1], "n_mask_pixels": obj.n_mask_pixels})
-        if rejected:
-            notes.append(f"consistency: {len(rejected)} detection(s) rejected ("
-                         + ", ".join(sorted({r['code'] for r in rejected})) + ")")
-            inst = inst.select(np.asarray(keep, dtype=np.int64))
-            kept = []
-            for k, i in enumerate(keep):
-                o = objects[i]
-                o.index = k
-                kept.append(o)
-            objects = kept
+        kept, rejected, stage_notes = run_consistency(
+            inst.masks, inst.scores, inst.labels, fit, frame.depth_m, frame.intrinsics,
+            (np.asarray(table.normal), float(table.offset_m)), cfg.verify, occupied=occupied)
+        notes.extend(stage_notes)
+        if not rejected and all(len(d.members) == 1 and not d.repaired for d in kept):
+            for obj, d in zip(objects, kept, strict=True):
+                obj.model, obj.members = d.model, d.members
+            return inst, objects, []
+        new_masks = np.stack([d.mask for d in kept]) if kept else np.zeros((0, *inst.image_size), bool)
+        inst = Instances(np.array([_box_of(m) for m in new_masks], dtype=np.float32).reshape(-1, 4),
+                         np.array([d.label for d in kept], dtype=np.int64),
+                         np.array([d.score for d in kept], dtype=np.float32), new_masks, inst.edge_map)
+        objects = []
+        for k, d in enumerate(kept):
+            o = ObjectResult(k, d.label, d.score, int(d.mask.sum()), model=d.model, members=d.members,
+                             amodal_mask=d.amodal)
+            objects.append(o)
         return inst, objects, rejected
 
     def _fit_table(self, points: np.ndarray, frame: RGBDFrame, notes: list[str]) -> TablePlane:

@@ -106,10 +106,17 @@ def test_pipeline_merges_fragments_and_drops_the_impossible(scene):
     blob[5:60, 650:1250] = True
     frame = RGBDFrame(np.full((*mask.shape, 3), 128, np.uint8), np.where(mask, 0, bench_depth(plane)), K_D435)
     cfg = PipelineConfig(segmentation="given", depth="model", depth_fallback="raw", plan=False,
-                         verify=VerifyConfig(mode="on"))
+                         verify=VerifyConfig(mode="on", repair=False))
     res = Pipeline(cfg)(frame, instances=instances_from_masks(np.stack([top, bottom, blob])), table=plane)
     assert len(res.instances) == 1
     assert (res.instances.masks[0] == mask).all()
+    assert res.objects[0].members == [0, 1] and res.objects[0].amodal_mask is None
+    # repaired: the merged mask becomes the union's model silhouette (the same outline, to the edge pixels)
+    rep = Pipeline(replace(cfg, verify=VerifyConfig(mode="on", repair=True)))(
+        frame, instances=instances_from_masks(np.stack([top, bottom, blob])), table=plane)
+    m = rep.instances.masks[0]
+    assert len(rep.instances) == 1 and (m & mask).sum() / (m | mask).sum() > 0.97
+    assert rep.to_json()["objects"][0]["mask_source"] == "model"
     assert [r["code"] for r in res.rejected] and res.rejected[0]["code"] in (
         "implausible_size", "not_a_vessel_shape", "no_model", "not_on_bench")
     doc = res.to_json()

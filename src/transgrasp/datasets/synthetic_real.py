@@ -46,8 +46,8 @@ from transgrasp.core.errors import InputError
 from transgrasp.core.frame import RGBDFrame
 from transgrasp.core.transform import RigidTransform
 from transgrasp.datasets.real_sample import ObjectTruth, RealFrames, RealSample
-from transgrasp.geometry.plane import TablePlane
 from transgrasp.datasets.synthetic import list_samples, read_sample
+from transgrasp.geometry.plane import TablePlane
 
 __all__ = ["PROFILE_SAMPLES", "SYNTHETIC_LAYOUT", "is_synthetic_root", "is_synthetic_sample", "synthetic_frames",
            "synthetic_sample", "synthetic_source"]

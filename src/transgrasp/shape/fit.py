@@ -40,7 +40,7 @@ from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.errors import InputError
 from transgrasp.shape.model import NoModel, Quality, RevolutionModel, orthonormal_pair
 
-__all__ = ["PlaneLike", "ShapeConfig", "Silhouette", "fit_object_model", "fit_standing_revolution",
+__all__ = ["PlaneLike", "ShapeConfig", "Silhouette", "bridge_dips", "fit_object_model", "fit_standing_revolution",
            "prepare_silhouette", "scale_from_returns"]
 
 
@@ -99,6 +99,10 @@ class ShapeConfig:
     glass lie behind the surface)."""
     min_agree: int = 30
     """Fewer agreeing returns leave the scale at 1 (plane and silhouette only)."""
+    bridge_m: float = 0.05
+    """Dips and gaps in the carved profile shorter than this (along the axis) are bridged: a solid of revolution
+    has no such waist, but a network's mask does where it misses a band of glass or bites into one side, and one
+    bad row would otherwise cut the model's top off there. Longer narrowings (a flask's neck) stay. 0: off."""
     max_scale_change: float = 0.04
     """The returns may move the model by at most this fraction of its distance (±24 mm at 0.6 m)."""
     good_iou: float = 0.85
@@ -182,6 +186,20 @@ def _front_vertex(
         return x_min
     s_v = float(np.clip(-b / (2 * c), -0.6 * r_guess, 0.6 * r_guess))
     return x_min + (a + b * s_v + c * s_v**2) * direction + s_v * side
+
+
+def bridge_dips(r: np.ndarray, n: int) -> np.ndarray:
+    """The profile with its dips narrower than ``n`` samples filled: each sample is raised to the lower of the
+    highest values within ``n`` samples below and above it. A ramp (the heel, the shoulder, the top closing to
+    zero) stays as it is, since one side of it is lower; a gap between two parts is bridged."""
+    r = np.asarray(r, dtype=np.float64)
+    if n < 1 or len(r) < 3:
+        return r
+    below, above = np.zeros_like(r), np.zeros_like(r)
+    for k in range(1, min(n, len(r) - 1) + 1):
+        below[k:] = np.maximum(below[k:], r[:-k])
+        above[:-k] = np.maximum(above[:-k], r[k:])
+    return np.maximum(r, np.minimum(below, above))
 
 
 def _sample_rows(n: int, k: int, rng_seed: int = 0) -> np.ndarray:
@@ -329,6 +347,8 @@ def fit_standing_revolution(
 
         def __init__(self, step_m: float, top_m: float, n_ring: int, n_samples: int):
             self.heights = np.arange(0.0, top_m, step_m)
+            assert cfg is not None
+            self.bridge = round(cfg.bridge_m / step_m)
             self.ring = _Crossings(ring_uv[_sample_rows(len(ring_uv), n_ring, 0)], intrinsics, up, cam_h, E,
                                    self.heights)
             si = _sample_rows(len(in_uv), n_samples, 1)
@@ -341,7 +361,8 @@ def fit_standing_revolution(
             r = np.minimum(np.sqrt(self.ring.dist2(f).min(axis=0).astype(np.float64)), cfg.max_radius_m)
             # a disk whose centre is seen outside the mask is empty (the outline alone cannot tell: a disk
             # seen wholly outside the mask never crosses it)
-            return np.where(centre_inside(f, self.heights), r, 0.0)
+            r = np.where(centre_inside(f, self.heights), r, 0.0)
+            return bridge_dips(r, self.bridge)
 
         def covered(self, f: np.ndarray) -> np.ndarray:
             r = self.carve(f).astype(np.float32)

@@ -23,11 +23,13 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from scipy import ndimage
 
 from transgrasp.core.camera import CameraIntrinsics
-from transgrasp.shape.model import NoModel, RevolutionModel
+from transgrasp.shape.model import NoModel, RevolutionModel, orthonormal_pair
 
-__all__ = ["VerifyConfig", "catalogue_ranges", "check_model", "same_object"]
+__all__ = ["MaskExtent", "VerifyConfig", "catalogue_ranges", "check_model", "mask_extent", "precheck_mask",
+           "same_object"]
 
 
 @lru_cache(maxsize=1)
@@ -73,6 +75,183 @@ class VerifyConfig:
     """Two models whose feet (standing) or axis centres (lying) are closer than this are one object ..."""
     merge_axis_deg: float = 10.0
     """... when their axes also agree within this angle."""
+    duplicate_overlap: float = 0.5
+    """Two detections of one object (same model) whose masks share more than this fraction of the smaller are
+    duplicates, not fragments: the one its model explains better is kept (no union: it would add the other's
+    stray pixels)."""
+    precheck: bool = True
+    """Test each detection on its mask alone (where it meets the bench, how large it is there, whether the
+    bench is seen around its foot) before any model is fitted: what fails is dropped for the price of a few
+    milliseconds."""
+    precheck_slack: float = 1.5
+    """The mask-only size test allows this much more than the model's (its measure is rougher), so that it only
+    drops what the model tests would drop too."""
+    precheck_bench_share: float = 0.2
+    """The mask-only bench test drops a detection when at most this share of the returns around where it meets
+    the bench lie on the bench (its ring also holds neighbours the model's footprint ring leaves out, so it
+    is set well below ``min_bench_share``; off-bench detections show 0-10%)."""
+    repair: bool = False
+    """Replace a kept detection's mask by its model's silhouette (the physical outline; the pixels a nearer kept
+    object covers are taken out, so the mask stays modal) when the model explains the mask well."""
+    repair_min_iou: float = 0.75
+    """... at least this well (silhouette IoU); below it the network's mask is kept."""
+
+
+@dataclass(frozen=True)
+class MaskExtent:
+    """Where a mask meets the bench and how large it is there, from the mask, the plane and the camera alone.
+
+    ``foot`` (3,) is the nearest point where a ray through the mask meets the bench (a standing vessel's front
+    foot); ``width_m`` is the mask's extent across, measured in the vertical plane through the foot that faces
+    the camera (a vessel's outline lies about a radius behind it: a little smaller than the vessel);
+    ``height_m`` is the highest point at which a ray of the mask leaves the upright cylinder of that width
+    standing behind the foot (the vessel's height for a standing one; less than its length for a lying one).
+    """
+
+    foot: np.ndarray
+    width_m: float
+    height_m: float
+
+
+def mask_extent(
+    mask: np.ndarray, intrinsics: CameraIntrinsics, plane_normal: np.ndarray, plane_offset_m: float,
+    max_samples: int = 2000,
+) -> MaskExtent | None:
+    """The mask's :class:`MaskExtent`, or None when no ray through it comes down to the bench plane."""
+    box = _box(mask)
+    if box is None:
+        return None
+    vv, uu = np.nonzero(mask[box[0]:box[1], box[2]:box[3]])
+    return _extent(vv + box[0], uu + box[2], intrinsics, plane_normal, plane_offset_m, max_samples)
+
+
+def _box(mask: np.ndarray) -> tuple[int, int, int, int] | None:
+    """``(v0, v1, u0, u1)`` the mask's bounding box (end exclusive), None when empty: crops before the per-pixel
+    work (a full-frame ``nonzero`` at 1280x720 costs more than the rest of the pre-check)."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
+        return None
+    return int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+
+
+def _extent(
+    vv: np.ndarray, uu: np.ndarray, intrinsics: CameraIntrinsics, plane_normal: np.ndarray, plane_offset_m: float,
+    max_samples: int,
+) -> MaskExtent | None:
+    step = max(1, len(vv) // max_samples)
+    vv, uu = vv[::step], uu[::step]
+    rays = np.column_stack([(uu - intrinsics.cx) / intrinsics.fx, (vv - intrinsics.cy) / intrinsics.fy,
+                            np.ones(len(uu))])
+    up = np.asarray(plane_normal, np.float64)
+    up = up / np.linalg.norm(up)
+    down = rays @ up
+    hits = down < -1e-9  # the ray comes down to the plane in front of the camera
+    if not hits.any():
+        return None
+    t = np.where(hits, -plane_offset_m / np.where(hits, down, -1.0), np.inf)
+    foot = t.min() * rays[int(np.argmin(t))]
+    # the horizontal direction from the camera's foot on the bench to the object's foot; the plane through the
+    # foot with that normal faces the camera
+    w = _facing(foot, up, plane_offset_m)
+    if not w.any():  # looking straight down at it: any horizontal direction faces the camera
+        w = orthonormal_pair(up)[0]
+    across = np.cross(up, w)
+    toward = rays @ w
+    ok = toward > 1e-9
+    if not ok.any():
+        return None
+    p = rays[ok] * ((foot @ w) / toward[ok])[:, None] - foot
+    lateral = p @ across
+    width = float(lateral.max() - lateral.min())
+    # the height: where each ray leaves the upright cylinder of radius width / 2 standing behind the foot (a ray
+    # seen over the top of a vessel meets it there at the latest; a camera looking down sees its rays higher
+    # in front of that, so the plane through the foot would over-estimate by up to 2 r tan(depression))
+    rho = 0.5 * width
+    axis_foot = foot + rho * w
+    hr = rays - np.outer(rays @ up, up)  # horizontal part of each ray (per metre of depth)
+    ha = axis_foot - (axis_foot @ up) * up
+    a = np.einsum("ij,ij->i", hr, hr)
+    b = -2.0 * (hr @ ha)
+    c = float(ha @ ha) - rho * rho
+    disc = b * b - 4 * a * c
+    t_exit = np.where(disc >= 0, (-b + np.sqrt(np.maximum(disc, 0.0))) / (2 * a), -b / (2 * a))
+    height = t_exit * (rays @ up) + plane_offset_m
+    return MaskExtent(foot, width, float(max(height.max(), 0.0)))
+
+
+def precheck_mask(
+    mask: np.ndarray, depth_m: np.ndarray | None, intrinsics: CameraIntrinsics, plane_normal: np.ndarray,
+    plane_offset_m: float, occupied: np.ndarray | None, cfg: VerifyConfig,
+) -> tuple[str, str] | None:
+    """``(code, reason)`` when the mask alone shows that no vessel on the bench made it, else None.
+
+    A few milliseconds instead of a model fit; each test is looser than the model's own (by
+    ``cfg.precheck_slack``), so it drops only what :func:`check_model` would drop as well:
+
+    * ``not_on_bench``: no ray through the mask comes down to the bench (a window, a lamp); or the bench is not
+      seen around where the mask meets it (the sensor sees the floor beyond the bench's edge there);
+    * ``implausible_size``: taller than the tallest catalogue vessel, or wider *and* taller than the widest one
+      (neither standing nor lying fits), with the margins.
+    """
+    up = np.asarray(plane_normal, np.float64)
+    up = up / np.linalg.norm(up)
+    box = _box(mask)
+    if box is None:
+        return "not_a_vessel_shape", "the mask is empty"
+    crop = mask[box[0]:box[1], box[2]:box[3]]
+    vv, uu = np.nonzero(crop)
+    ext = _extent(vv + box[0], uu + box[2], intrinsics, up, plane_offset_m, 2000)
+    if ext is None:
+        return "not_on_bench", "no ray through the mask comes down to the bench plane: it is above the bench"
+    _, r_hi, _, h_hi = catalogue_ranges()
+    grow = (1 + cfg.size_margin) * cfg.precheck_slack
+    wide, tall = 2 * r_hi * grow, h_hi * grow
+    if ext.height_m > tall or ext.width_m > max(wide, tall) or (ext.width_m > wide and ext.height_m > wide):
+        return "implausible_size", (f"the mask spans {ext.width_m * 1e3:.0f} mm across and {ext.height_m * 1e3:.0f} "
+                                    f"mm up where it meets the bench: no lab vessel standing or lying is that large")
+    if depth_m is None:
+        return None
+    # the bench around the foot: pixels just outside the mask whose rays meet the bench near where the mask does
+    z = float(ext.foot[2])
+    ring_px = max(2, int(np.ceil(cfg.bench_ring_m * intrinsics.fx / max(z, 1e-3))))
+    pad = ring_px + 3
+    v0, v1 = max(0, box[0] - pad), min(mask.shape[0], box[1] + pad)
+    u0, u1 = max(0, box[2] - pad), min(mask.shape[1], box[3] + pad)
+    sub = mask[v0:v1, u0:u1]
+    gap = ndimage.distance_transform_edt(~sub)  # one pass, where repeated dilation by ~20 px costs ~50 ms
+    ring = (gap > 2) & (gap <= ring_px + 2)
+    if occupied is not None:
+        ring &= ~occupied[v0:v1, u0:u1]
+    rv, ru = np.nonzero(ring)
+    rv, ru = rv + v0, ru + u0
+    rays = np.column_stack([(ru - intrinsics.cx) / intrinsics.fx, (rv - intrinsics.cy) / intrinsics.fy,
+                            np.ones(len(ru))])
+    down = rays @ up
+    hits = down < -1e-9
+    rays, rv, ru, down = rays[hits], rv[hits], ru[hits], down[hits]
+    t = -plane_offset_m / down
+    ground = rays * t[:, None]
+    centre = ext.foot + 0.5 * ext.width_m * _facing(ext.foot, up, plane_offset_m)
+    reach = 0.5 * ext.width_m + 2 * cfg.bench_ring_m
+    close = np.linalg.norm(ground - centre, axis=1) <= reach
+    raw = depth_m[rv[close], ru[close]]
+    valid = raw > 0
+    n = int(valid.sum())
+    if n < cfg.min_bench_samples:
+        return None
+    share = float((np.abs(raw[valid] - t[close][valid]) <= cfg.bench_tol_m).mean())
+    if share <= cfg.precheck_bench_share:
+        return "not_on_bench", (f"where the mask meets the bench plane only {100 * share:.0f}% of {n} returns around "
+                                "it lie on the bench: it stands beyond the bench")
+    return None
+
+
+def _facing(foot: np.ndarray, up: np.ndarray, plane_offset_m: float) -> np.ndarray:
+    """Unit horizontal direction from the camera's foot on the bench to ``foot`` (away from the camera)."""
+    w = foot + plane_offset_m * up
+    w = w - (w @ up) * up
+    n = float(np.linalg.norm(w))
+    return w / n if n > 1e-6 else np.zeros(3)
 
 
 def bench_around_foot(
