@@ -96,7 +96,7 @@ def run_demo(
     from transgrasp.assets import DEPTH_LITE, DET_LITE, shipped
     from transgrasp.labware import render_catalogue_png
     from transgrasp.pipeline import PipelineConfig
-    from transgrasp.sim.campaign import generate_scene
+    from transgrasp.trials.campaign import generate_scene
     from transgrasp.sim.trial import default_execution_config
 
     console = console or Console()
@@ -185,7 +185,7 @@ def _pass(
     from transgrasp.perception.inference import Segmenter
     from transgrasp.pipeline import Pipeline
     from transgrasp.results import write_outputs
-    from transgrasp.sim.campaign import twin_scene
+    from transgrasp.trials.campaign import twin_scene
     from transgrasp.sim.render import KeyframeUnavailableError, render_keyframes
     from transgrasp.sim.trial import run_trial
 

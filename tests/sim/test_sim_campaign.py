@@ -142,7 +142,7 @@ def test_raycast_depth_matches_hand_computed_box_top() -> None:
 
 def test_trial_seeds_do_not_depend_on_sharding() -> None:
     from transgrasp.core.errors import InputError
-    from transgrasp.sim.campaign import parse_shard, trial_seeds
+    from transgrasp.trials.campaign import parse_shard, trial_seeds
 
     whole = [trial_seeds(k, 6, 100, 3) for k in range(6)]
     flat = [s for seeds in whole for s in seeds]
