@@ -48,7 +48,7 @@ def bench_frames(
             inst = instances_from_masks(glass) if len(glass) and s.depth_gt_m is not None else None
             frames.append((RGBDFrame(f.rgb, f.depth_m, f.intrinsics, T_base_cam=T_base_cam), inst, s.depth_gt_m))
         return frames
-    from transgrasp.trials.campaign import generate_scene
+    from transgrasp.trials.scenes import generate_scene
 
     for seed in BENCH_SEEDS[:n_frames]:
         sample, scene = generate_scene(seed, "clutter", width, height, render_rgb=True)

@@ -96,8 +96,8 @@ def run_demo(
     from transgrasp.assets import DEPTH_LITE, DET_LITE, shipped
     from transgrasp.labware import render_catalogue_png
     from transgrasp.pipeline import PipelineConfig
-    from transgrasp.trials.campaign import generate_scene
     from transgrasp.sim.trial import default_execution_config
+    from transgrasp.trials.scenes import generate_scene
 
     console = console or Console()
     out = Path(out_dir)
@@ -185,8 +185,8 @@ def _pass(
     from transgrasp.perception.inference import Segmenter
     from transgrasp.pipeline import Pipeline
     from transgrasp.results import write_outputs
-    from transgrasp.trials.campaign import twin_scene
     from transgrasp.sim.render import KeyframeUnavailableError, render_keyframes
+    from transgrasp.sim.scenes import twin_scene
     from transgrasp.sim.trial import run_trial
 
     with console.status("running the pipeline" + (" (ground truth)" if oracle else " (own perception)")):

@@ -159,7 +159,7 @@ def test_sim_presets_load_into_the_config_tree() -> None:
     from pathlib import Path
 
     from transgrasp.core.config import load_yaml, to_dict
-    from transgrasp.trials.campaign import CampaignConfig
+    from transgrasp.trials.config import CampaignConfig
 
     configs = Path(__file__).resolve().parents[2] / "configs"
     assert to_dict(load_yaml(CampaignConfig, configs / "sim_default.yaml")) == to_dict(CampaignConfig())

@@ -88,7 +88,7 @@ def register(subparsers: Any) -> None:
 
 def _load_config(path: Path | None) -> Any:
     from transgrasp.core.config import load_yaml
-    from transgrasp.trials.campaign import CampaignConfig
+    from transgrasp.trials.config import CampaignConfig
 
     if path is None:
         return CampaignConfig()
@@ -137,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
     if args.completion_weights is not None:
         cfg.completion_weights = str(args.completion_weights)
     if args.depth == "completed" and not args.liquid:
-        from transgrasp.trials.campaign import completer_for
+        from transgrasp.trials.grasping import completer_for
 
         completer_for(cfg.completion_weights)  # fail before generating any scene when no weights are there
     ensure_output_dir(args.out)
@@ -234,7 +234,7 @@ def _keyframes(trials: list[Any], out: Path) -> None:
 
 def _run_liquid(args: argparse.Namespace, cfg: Any) -> int:
     from transgrasp.core.io import atomic_save_json
-    from transgrasp.trials.campaign import LIQUID_VESSELS, liquid_trial
+    from transgrasp.trials.liquid import LIQUID_VESSELS, liquid_trial
 
     rows, records, details = [], [], []
     for name in LIQUID_VESSELS:
@@ -280,7 +280,7 @@ def _run_liquid(args: argparse.Namespace, cfg: Any) -> int:
 
 def _run_labels(args: argparse.Namespace, cfg: Any) -> int:
     from transgrasp.grasp.calibration import write_labels
-    from transgrasp.trials.campaign import label_candidates
+    from transgrasp.trials.labels import label_candidates
 
     rows: list[dict[str, Any]] = []
     with _progress() as bar:

@@ -23,7 +23,7 @@ from transgrasp.core.transform import RigidTransform
 from transgrasp.sim.bodies import ConvexPiece, SimBody, box_vertices
 from transgrasp.sim.labware_adapter import vessel_to_body
 
-__all__ = ["bodies_from_meta", "bodies_from_scene"]
+__all__ = ["bodies_from_meta", "bodies_from_scene", "twin_scene"]
 
 
 def _vessel_from_record(record: dict[str, Any]) -> Any:
@@ -135,3 +135,42 @@ def world_xml_from_meta(meta_path: str | Path, *, with_gripper: bool = True) -> 
     except json.JSONDecodeError as exc:
         raise InputError(f"{path} is not valid JSON: {exc}") from exc
     return build_world_xml(bodies_from_meta(meta), WorldConfig(with_gripper=with_gripper))
+
+
+def twin_scene(
+    scene: Any,
+    instance_ids: np.ndarray,
+    *,
+    min_pixels: int = 200,
+    settle_s: float = 1.0,
+    max_move_m: float = 0.002,
+    max_turn_deg: float = 2.0,
+    max_tilt_deg: float = 10.0,
+) -> tuple[list[SimBody], list[int]]:
+    """Twin bodies of a synth scene, re-settled in the twin, and the ids a trial may target.
+
+    A target is a glass vessel with ≥ ``min_pixels`` visible pixels that stands upright (axis within
+    ``max_tilt_deg`` of vertical) and stays put (≤ ``max_move_m``, ≤ ``max_turn_deg``) while the twin
+    settles the scene again — a body that moves was not at rest in the twin and would not match the images.
+    """
+    from transgrasp.sim.settle import settle
+
+    bodies = bodies_from_scene(scene)
+    res = settle(bodies, seconds=settle_s, lift_to_table=False)
+    targets = []
+    for obj, body, T in zip(scene.objects, bodies, res.poses, strict=True):
+        moved = float(np.linalg.norm(T.translation - body.T_world_obj.translation))
+        turn = float(
+            np.degrees(np.arccos(np.clip((np.trace(T.rotation.T @ body.T_world_obj.rotation) - 1) / 2, -1, 1)))
+        )
+        tilt = float(np.degrees(np.arccos(np.clip(T.rotation[2, 2], -1, 1))))
+        visible = int(np.count_nonzero(instance_ids == obj.object_id))
+        if (
+            obj.transparent
+            and visible >= min_pixels
+            and moved <= max_move_m
+            and turn <= max_turn_deg
+            and tilt <= max_tilt_deg
+        ):
+            targets.append(int(obj.object_id))
+    return [b.with_pose(T) for b, T in zip(bodies, res.poses, strict=True)], targets

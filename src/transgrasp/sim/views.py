@@ -1,9 +1,9 @@
 """Ground-truth depth of simple twin scenes by ray casting (no renderer needed).
 
-Used where a trial needs a camera view but not a photoreal image — the liquid transport test
-grasps a lone vessel from its ground-truth cloud. Rays are cast with trimesh (pure Python/numpy
-intersector) only through the pixels inside each mesh's projected bounding box; the table plane
-z = 0 is intersected analytically.
+Used where a trial needs a camera view but not a photoreal image and no renderer is there — the
+liquid transport test (:mod:`transgrasp.trials.liquid`) grasps a lone vessel from its ground-truth
+cloud. Rays are cast with trimesh (pure Python/numpy intersector) only through the pixels inside
+each mesh's projected bounding box; the table plane z = 0 is intersected analytically.
 
 Convention
 ----------
@@ -20,7 +20,7 @@ from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.errors import InputError
 from transgrasp.core.transform import RigidTransform
 
-__all__ = ["gt_view", "raycast_depth"]
+__all__ = ["raycast_depth"]
 
 
 def raycast_depth(
@@ -79,43 +79,3 @@ def raycast_depth(
         depth[vv[closer], uu[closer]] = z_cam[closer]
         ids[vv[closer], uu[closer]] = int(object_id)
     return depth.astype(np.float32), ids
-
-
-def gt_view(
-    meshes_world: list[tuple[int, trimesh.Trimesh]],
-    intrinsics: CameraIntrinsics,
-    T_world_cam: RigidTransform,
-    *,
-    table_half_m: float = 1.0,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Ground-truth depth and ids of meshes on the table: synth's Mitsuba AOV pass (~0.2 s), else ray casting.
-
-    Returns (depth (H, W) float32 metres planar, ids (H, W) int32); same convention as :func:`raycast_depth`.
-    """
-    try:
-        from transgrasp.synth.render import RenderPiece, render_ground_truth, select_variant
-
-        select_variant()
-    except ImportError:
-        return raycast_depth(meshes_world, intrinsics, T_world_cam)
-    diffuse = {"type": "diffuse"}
-    h = table_half_m
-    table = RenderPiece(
-        "table",
-        0,
-        np.array([[-h, -h, 0.0], [h, -h, 0.0], [h, h, 0.0], [-h, h, 0.0]]),
-        np.array([[0, 1, 2], [0, 2, 3]]),
-        diffuse,
-    )
-    pieces = [table] + [
-        RenderPiece(
-            f"obj{oid}",
-            int(oid),
-            np.asarray(m.vertices, dtype=np.float64),
-            np.asarray(m.faces, dtype=np.int64),
-            diffuse,
-        )
-        for oid, m in meshes_world
-    ]
-    gt = render_ground_truth(pieces, intrinsics, T_world_cam)
-    return np.asarray(gt.depth_m, dtype=np.float32), np.asarray(gt.instance_ids, dtype=np.int32)

@@ -1,0 +1,36 @@
+"""Settings of a twin campaign: the twin and its criteria, the image size, the grasp stage's budget."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from transgrasp.sim.trial import TrialConfig
+
+__all__ = ["DEPTHS", "SCENARIOS", "STRATEGIES", "CampaignConfig"]
+
+STRATEGIES = ("raw", "refined")
+DEPTHS = ("gt", "raw", "completed")
+SCENARIOS = ("single", "clutter")
+
+
+@dataclass
+class CampaignConfig:
+    trial: TrialConfig = field(default_factory=TrialConfig)
+    """Twin, planner and success criteria."""
+    width: int = 640
+    """Depth image width (px); D435-like intrinsics are scaled to it."""
+    height: int = 480
+    """Depth image height (px)."""
+    min_cloud_points: int = 50
+    """Fewer valid depth points on the target than this is a perception failure."""
+    max_scene_points: int = 20000
+    """Scene points kept (random subset) for gripper collision checks."""
+    n_seeds: int = 512
+    """Antipodal sampler seeds per object (grasp's default)."""
+    max_scene_tries: int = 5
+    """Seeds tried per requested trial when a scene has no stable upright vessel to pick (scene rejected)."""
+    completion_weights: str | None = None
+    """Depth-completion weights for ``--depth completed`` (None = the shipped model)."""
+    object_model: Literal["revolution", "off"] = "revolution"
+    """The pipeline's one-view object models: 'revolution' (its default) or 'off' (the per-pixel cloud only)."""

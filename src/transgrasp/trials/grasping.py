@@ -1,0 +1,176 @@
+"""One trial's grasp: the user's :class:`~transgrasp.pipeline.Pipeline` on the generated frame, the candidate a
+strategy picks, and its execution in the twin.
+
+Convention
+----------
+World = base = synth world (table top z = 0). Grasps come out in the camera frame and are moved
+to the world with the scene's ``T_world_cam``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from transgrasp.core.errors import InputError
+from transgrasp.core.transform import RigidTransform
+from transgrasp.sim.bodies import SimBody
+from transgrasp.sim.criteria import StageResult, TrialEvaluation
+from transgrasp.sim.trial import TrialOutcome, run_trial
+from transgrasp.trials.config import DEPTHS, STRATEGIES, CampaignConfig
+
+__all__ = [
+    "completer_for",
+    "depth_for",
+    "execute_candidate",
+    "failed_outcome",
+    "grasp_record",
+    "pick_candidate",
+    "prepare_candidates",
+]
+
+
+def failed_outcome(stage: str, reason: str) -> TrialOutcome:
+    ev = TrialEvaluation([StageResult(stage, False, reason)], float("nan"), float("nan"), None, None)
+    return TrialOutcome(ev, None, None, 0.0, 0.0, {})
+
+
+_COMPLETERS: dict[str, Any] = {}
+
+
+def completer_for(weights: str | None) -> Any:
+    """The depth completer of ``--depth completed`` (cached per weights path; None = the shipped model)."""
+    from transgrasp.depth import Completer
+
+    key = str(weights)
+    if key not in _COMPLETERS:
+        _COMPLETERS[key] = Completer.from_pretrained(weights)
+    return _COMPLETERS[key]
+
+
+def depth_for(sample: Any, depth: str, cfg: CampaignConfig, glass_masks: np.ndarray | None = None) -> np.ndarray:
+    """The depth image a trial studies (metres, 0 = missing).
+
+    ``completed``: the sensor's raw depth completed on the rendered RGB, with the ground-truth glass masks
+    as the instance prior (the detector is not part of the twin's trials).
+    """
+    if depth == "gt":
+        return np.asarray(sample.depth_gt_m, dtype=np.float32)
+    if depth == "raw":
+        return np.asarray(sample.depth_raw_m, dtype=np.float32)
+    if depth == "completed":
+        completer = completer_for(cfg.completion_weights)
+        return np.asarray(
+            completer(sample.rgb, np.asarray(sample.depth_raw_m, dtype=np.float32), masks=glass_masks), dtype=np.float32
+        )
+    raise InputError(f"depth must be one of {DEPTHS}, got {depth!r}")
+
+
+def grasp_record(scored: Any, i: int, T_world_cam: RigidTransform) -> dict[str, Any]:
+    """A candidate's pose (camera and world), width, depth and score components, JSON-ready."""
+    rec = scored.record(int(i))
+    T_cam_grasp = np.asarray(rec["T_cam_grasp"])
+    rec["T_world_grasp"] = (T_world_cam.matrix @ T_cam_grasp).tolist()
+    return rec
+
+
+def prepare_candidates(
+    sample: Any, scene: Any, depth: str, target: int, cfg: CampaignConfig, seed: int, *, exhaustive: bool = False
+) -> tuple[Any, str]:
+    """Cloud → candidates → ScoredGrasps of ``target`` through the user's :class:`~transgrasp.pipeline.Pipeline`
+    (ground-truth mask of the target, the trial's depth, the bench's known table plane); or (None, reason).
+
+    ``exhaustive``: every component (incl. antipodality and Q1) for every candidate, as calibration labels
+    need; otherwise the refiner computes the expensive terms only where its ranking needs them.
+    """
+    from transgrasp.core.frame import RGBDFrame
+    from transgrasp.grasp import RefineConfig, SamplerConfig, TablePlane
+    from transgrasp.pipeline import Pipeline, PipelineConfig
+
+    ids = np.asarray(sample.instance_ids)
+    glass = np.stack([ids == o.object_id for o in scene.objects if o.transparent]) if depth == "completed" else None
+    d = depth_for(sample, depth, cfg, glass)
+    # every object's true mask goes in (the others occlude the target and are obstacles); only the target is graded
+    present = [o.object_id for o in scene.objects if (ids == o.object_id).any()]
+    if target not in present:
+        return None, f"object {target} is not visible in the frame"
+    masks = np.stack([ids == oid for oid in present])
+    k = present.index(target)
+    mask = masks[k]
+    n = int((mask & (d > 0)).sum())
+    if cfg.object_model == "off" and n < cfg.min_cloud_points:
+        return None, f"only {n} valid {depth} depth points on object {target} (< {cfg.min_cloud_points})"
+    T_wc = scene.T_world_cam
+    T_base_cam = RigidTransform(T_wc.rotation, T_wc.translation, "cam", "base")
+    # raw depth: the user's default path (the models' depth inside the masks, the raw depth elsewhere); the
+    # ground-truth and the completed depth are handed in as they are
+    use_models = depth == "raw" and cfg.object_model != "off"
+    pipe = Pipeline(
+        PipelineConfig(
+            segmentation="given",
+            depth="model" if use_models else "given",
+            depth_fallback="raw",
+            object_model=cfg.object_model,
+            normals="knn",
+            min_object_points=cfg.min_cloud_points,
+            max_scene_points=cfg.max_scene_points,
+            sampler=SamplerConfig(n_seeds=cfg.n_seeds, seed=int(seed)),
+            refine=RefineConfig(top_k=None) if exhaustive else RefineConfig(),
+            plan=False,  # the twin plans and executes itself
+            seed=int(seed),
+        )
+    )
+    # the sensor's frame: its raw depth is the object models' evidence (the true depth for the gt ablation)
+    sensor = np.asarray(sample.depth_gt_m if depth == "gt" else sample.depth_raw_m, dtype=np.float32)
+    frame = RGBDFrame(np.asarray(sample.rgb), sensor, scene.intrinsics, nonfinite="zero")
+    from transgrasp.datasets import instances_from_masks
+
+    res = pipe(frame, instances=instances_from_masks(masks), depth_m=None if use_models else d, target=k,
+               table=TablePlane.from_base_height(0.0, T_base_cam))
+    obj = res.objects[k]
+    if obj.skipped:
+        return None, f"object {target}: {obj.skipped}"
+    if obj.scored is None or len(obj.scored) == 0:
+        return None, f"grasp:the sampler found no antipodal candidate on object {target}"
+    obj.scored.grasps.object_ids = np.full(len(obj.scored), int(target))
+    return obj.scored, ""
+
+
+def pick_candidate(scored: Any, strategy: str) -> tuple[int | None, str]:
+    """Index of the candidate a strategy executes (or None and the refusal reason)."""
+    if strategy == "raw":
+        # The task-agnostic baseline executes the top raw score, gates ignored (as GraspNet's top-1).
+        return int(np.argmax(scored.components["raw"])), ""
+    if strategy == "refined":
+        if len(scored.order) == 0:
+            return None, f"refined scoring refused every candidate: {scored.refusal().message}"
+        return int(scored.order[0]), ""
+    raise InputError(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
+
+
+def execute_candidate(
+    bodies: list[SimBody],
+    scored: Any,
+    i: int,
+    T_world_cam: RigidTransform,
+    target: int,
+    cfg: CampaignConfig,
+    keep_robot: bool = False,
+) -> tuple[dict[str, Any], TrialOutcome]:
+    """Run the twin trial of candidate ``i`` (camera frame) of ``target``."""
+    rec = grasp_record(scored, i, T_world_cam)
+    T = np.asarray(rec["T_world_grasp"])
+    # Grasp rotations come through float32 arrays; re-orthonormalise (SVD) before planning.
+    U, _, Vt = np.linalg.svd(T[:3, :3])
+    T_base_grasp = RigidTransform(U @ Vt, T[:3, 3], "grasp", "base")
+    out = run_trial(
+        bodies,
+        target,
+        T_base_grasp,
+        width_m=float(rec["width_m"]),
+        depth_m=float(rec["depth_m"]),
+        config=cfg.trial,
+        keep_robot=keep_robot,
+    )
+    return rec, out

@@ -1,0 +1,54 @@
+"""Calibration labels: several candidates of one scene's target executed in the twin, with their score components."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from transgrasp.sim.scenes import twin_scene
+from transgrasp.trials.config import CampaignConfig
+from transgrasp.trials.grasping import execute_candidate, prepare_candidates
+from transgrasp.trials.scenes import generate_scene
+
+__all__ = ["CALIBRATION_COMPONENTS", "label_candidates"]
+
+
+def label_candidates(
+    seed: int, scenario: str, k: int, depth: str, cfg: CampaignConfig | None = None
+) -> list[dict[str, Any]]:
+    """Execute up to ``k`` candidates of one scene's target (spread over the raw ranking) → calibration rows."""
+    cfg = cfg or CampaignConfig()
+    sample, scene = generate_scene(seed, scenario, cfg.width, cfg.height, render_rgb=(depth == "completed"))
+    bodies, targets = twin_scene(scene, np.asarray(sample.instance_ids))
+    if not targets:
+        return []
+    target = int(targets[int(np.random.default_rng([int(seed), 7]).integers(len(targets)))])
+    scored, _ = prepare_candidates(sample, scene, depth, target, cfg, seed, exhaustive=True)
+    if scored is None:
+        return []
+    order = np.argsort(-scored.components["raw"], kind="stable")
+    picks = order[np.unique(np.linspace(0, len(order) - 1, num=min(k, len(order))).round().astype(int))]
+    rows = []
+    for j, i in enumerate(picks):
+        comps = scored.record(int(i))["components"]
+        values = {c: comps.get(c) for c in CALIBRATION_COMPONENTS}
+        if values["q"] is None:
+            values["q"] = 0.0  # Q1 not computed (its gates failed first): the calibrator reads it as 0
+        if any(v is None for v in values.values()):
+            continue  # a component the refiner could not compute: no label for this candidate
+        _, out = execute_candidate(bodies, scored, int(i), scene.T_world_cam, target, cfg)
+        rows.append(
+            {
+                "group": f"seed{seed}:obj{target}",
+                "candidate": j,
+                **values,
+                "success": bool(out.success),
+                "failed_stage": out.evaluation.failed_stage,
+            }
+        )
+    return rows
+
+
+CALIBRATION_COMPONENTS = ("raw", "radial", "angle", "centroid", "anti", "q")
+"""Score components written to the calibration labels (grasp's ``COMPONENTS``)."""
