@@ -63,6 +63,52 @@ def test_atomic_write_leaves_nothing_on_failure(tmp_path):
     assert target.read_text() == "old"
 
 
+def test_atomic_dir_appears_whole_or_not_at_all(tmp_path):
+    import os
+
+    target = tmp_path / "step_00000002"
+    with tio.atomic_dir(target) as staging:
+        assert staging.parent == tmp_path and staging.name.startswith(".step_00000002.") and not target.exists()
+        (staging / "a.txt").write_text("1")
+    assert (target / "a.txt").read_text() == "1"
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o777 & ~umask  # not mkdtemp's 0700
+    with pytest.raises(RuntimeError), tio.atomic_dir(target) as staging:
+        (staging / "a.txt").write_text("half")
+        raise RuntimeError("killed mid-write")
+    assert (target / "a.txt").read_text() == "1"  # untouched
+    with tio.atomic_dir(target) as staging:  # replaces a folder that is there
+        (staging / "b.txt").write_text("2")
+    assert sorted(p.name for p in target.iterdir()) == ["b.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["step_00000002"]  # no staging or trash left
+    with pytest.raises(InputError, match="does not exist"), tio.atomic_dir(tmp_path / "no" / "x"):
+        pass
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(InputError, match="is a file"), tio.atomic_dir(tmp_path / "file"):
+        pass
+
+
+def test_discard_dir_and_remove_temporaries(tmp_path):
+    (tmp_path / "old" / "sub").mkdir(parents=True)
+    (tmp_path / "old" / "sub" / "x").write_text("x")
+    tio.discard_dir(tmp_path / "old")
+    assert list(tmp_path.iterdir()) == []
+    # what killed writers leave: staging files and folders, trash; kept: other outputs' and non-hidden entries
+    for name in (".a.json.k2j3.json", ".a.json.x9.json", ".step_00000004.ab.tmp", ".b.json.zz.json", "a.json", ".keep"):
+        (tmp_path / name).write_text("")
+    (tmp_path / ".step_00000002.cd.old" / "old").mkdir(parents=True)
+    removed = tio.remove_temporaries(tmp_path, "a.json.")
+    assert [p.name for p in removed] == [".a.json.k2j3.json", ".a.json.x9.json"]
+    removed = tio.remove_temporaries(tmp_path, "step_")
+    assert [p.name for p in removed] == [".step_00000002.cd.old", ".step_00000004.ab.tmp"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".b.json.zz.json", ".keep", "a.json"]
+    assert tio.remove_temporaries(tmp_path, "[ab]") == []  # a literal prefix, not a pattern
+    assert tio.remove_temporaries(tmp_path / "missing", "a.") == []
+    with pytest.raises(InputError, match="non-empty prefix"):
+        tio.remove_temporaries(tmp_path, "")
+
+
 def test_atomic_writes_get_ordinary_file_permissions(tmp_path):
     """Outputs written through a temporary file are as readable as a plain open() would make them (not 0600)."""
     import os

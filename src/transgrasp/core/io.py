@@ -16,8 +16,10 @@ Depth conventions at the boundary
 from __future__ import annotations
 
 import contextlib
+import glob
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -30,6 +32,7 @@ from transgrasp.core.frame import validate_depth_m, validate_rgb
 from transgrasp.core.matfile import load_mat
 
 __all__ = [
+    "atomic_dir",
     "atomic_path",
     "atomic_save_json",
     "atomic_save_npy",
@@ -39,6 +42,7 @@ __all__ = [
     "cv2",
     "depth_from_uint16",
     "depth_to_uint16",
+    "discard_dir",
     "ensure_output_dir",
     "imread_checked",
     "load_mat",
@@ -48,6 +52,7 @@ __all__ = [
     "read_depth_png",
     "read_graspnet_factor_depth",
     "read_rgb",
+    "remove_temporaries",
     "write_depth_exr",
     "write_depth_png",
     "write_rgb",
@@ -86,13 +91,85 @@ def atomic_path(path: str | Path, suffix: str | None = None) -> Iterator[Path]:
     try:
         yield tmp_path
         # mkstemp creates the file 0600; the output gets the mode an ordinary open() would give it
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp_path, 0o666 & ~umask)
+        os.chmod(tmp_path, 0o666 & ~_umask())
         os.replace(tmp_path, path)
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+
+
+def _umask() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | Path) -> Iterator[Path]:
+    """Yield an empty temporary folder beside ``path``; it becomes ``path`` (replacing a folder there) on success.
+
+    Fill the folder inside the ``with``; an exception removes it and leaves ``path`` untouched. Readers
+    never see a half-written folder: it is staged as ``.<name>.<random>.tmp`` and renamed. Replacing an
+    existing folder takes two renames (the old one aside as ``.<name>.<random>.old``, then the new one
+    in); a kill between them leaves no ``path`` and the old folder hidden, never a mixture of the two.
+    """
+    path = Path(path)
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"output folder does not exist: {parent}; create it or choose another output path")
+    if path.exists() and not path.is_dir():
+        raise InputError(f"output {path} is a file; give a folder path")
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent))
+    try:
+        yield tmp
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700 folders
+        if path.exists():
+            trash = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old", dir=parent))
+            os.replace(path, trash / "old")
+            os.replace(tmp, path)
+            shutil.rmtree(trash, ignore_errors=True)
+        else:
+            os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def discard_dir(path: str | Path) -> None:
+    """Delete the folder ``path`` so that a kill midway leaves no half-deleted ``path``.
+
+    The folder is renamed to a hidden ``.<name>.<random>.old`` first (one atomic step), then removed;
+    :func:`remove_temporaries` clears what a killed removal left.
+    """
+    path = Path(path)
+    trash = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old", dir=path.parent))
+    os.replace(path, trash / "old")
+    shutil.rmtree(trash, ignore_errors=True)
+
+
+def remove_temporaries(folder: str | Path, prefix: str) -> list[Path]:
+    """Remove what killed atomic writes left in ``folder``: its hidden entries ``.<prefix>*`` (files or folders).
+
+    :func:`atomic_path`, :func:`atomic_dir` and :func:`discard_dir` stage ``folder/name`` as
+    ``folder/.name.<random>...``, so ``prefix="name."`` matches the leftovers of one output and
+    ``prefix="step_"`` those of every ``step_*`` output. Call it where no other process writes these
+    outputs at the same time (a rerun's start), or it removes that process's staging files.
+
+    Returns:
+        The removed paths, sorted.
+    """
+    folder = Path(folder)
+    if not prefix:
+        raise InputError("remove_temporaries needs a non-empty prefix (it would match every hidden entry)")
+    if not folder.is_dir():
+        return []
+    removed = sorted(folder.glob(f".{glob.escape(prefix)}*"))
+    for p in removed:
+        if p.is_dir() and not p.is_symlink():
+            shutil.rmtree(p, ignore_errors=True)
+        else:
+            p.unlink(missing_ok=True)
+    return removed
 
 
 def check_output_path(path: str | Path, *, folder: bool = False, flag: str = "--out") -> Path:
