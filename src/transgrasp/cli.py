@@ -11,8 +11,11 @@ import argparse
 import importlib
 import os
 import pkgutil
+import signal
 import sys
+import threading
 from collections.abc import Sequence
+from types import FrameType
 
 from transgrasp import __version__
 from transgrasp.core.errors import TransGraspError
@@ -40,12 +43,33 @@ def one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
+class TerminatedError(BaseException):
+    """SIGTERM arrived (``kill``, a scheduler's stop or pre-emption); raised in the main thread by :func:`main`.
+
+    A ``BaseException``, as ``KeyboardInterrupt`` is, so no ``except Exception`` swallows it and every
+    ``finally`` on the way out runs (the atomic writers remove their temporary files).
+    """
+
+
+def _ignore_signal(signum: int, frame: FrameType | None) -> None:
+    """A second SIGTERM while the first one unwinds is ignored, so the clean-up is not cut short."""
+
+
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    signal.signal(signal.SIGTERM, _ignore_signal)  # a Python handler, not SIG_IGN: spawned workers must not inherit it
+    raise TerminatedError
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run one command; exit codes: 0 done (a refusal included), 2 bad input or usage, 1 a bug, 130 interrupted.
+    """Run one command; exit codes: 0 done (a refusal included), 2 bad input or usage, 1 a bug, 130 interrupted
+    (Ctrl-C, SIGINT), 143 terminated (SIGTERM; 128 + 15, what a shell reports for a process SIGTERM killed).
 
     User errors are raised as :class:`~transgrasp.core.errors.TransGraspError` where the input
     enters and print one line that names the fix. Anything else is a bug: one line that says so
-    (``TRANSGRASP_TRACEBACK=1`` re-raises it with the traceback).
+    (``TRANSGRASP_TRACEBACK=1`` re-raises it with the traceback). An interrupted or terminated command prints
+    one line (no traceback) and leaves only complete files: every output is written atomically, and the
+    long-running commands (``synth``, ``train``, ``trials``) keep their finished work for a rerun to resume
+    (the line says how: a command's ``resume_hint`` default).
     """
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -54,14 +78,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     stage = getattr(args, f"{args.command}_command", None)
     name = f"transgrasp {args.command}" + (f" {stage}" if stage else "")
+    hint = getattr(args, "resume_hint", None)
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
     try:
         return int(args.func(args) or 0)
     except TransGraspError as exc:
         print(f"{name}: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        print(f"{name}: interrupted" + (f"; {hint}" if hint else ""), file=sys.stderr)
         return 130
+    except TerminatedError:
+        print(f"{name}: terminated (SIGTERM)" + (f"; {hint}" if hint else ""), file=sys.stderr)
+        return 143
     except Exception as exc:  # last resort: not a user error (those are TransGraspError), so say it is a bug
         if os.environ.get("TRANSGRASP_TRACEBACK"):
             raise
@@ -74,6 +104,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 1
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
 if __name__ == "__main__":
