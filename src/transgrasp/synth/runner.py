@@ -10,6 +10,9 @@ Guarantees
 - A sample folder appears atomically (written to a temporary folder, then renamed).
 - Resuming skips finished samples after checking they were made by the same settings;
   a corrupted folder is an error (or, with ``redo_corrupted``, regenerated).
+- A killed run (SIGTERM, SIGKILL, a crash) leaves only complete sample folders and its hidden
+  staging folders; the rerun removes the staging folders of its own samples (and, unsharded, of
+  ``annotations.json``) before it starts, then generates what is missing.
 """
 
 from __future__ import annotations
@@ -17,7 +20,6 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
-import shutil
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -25,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from transgrasp.core.errors import InputError
+from transgrasp.core.io import discard_dir, remove_temporaries
 from transgrasp.synth.config import SynthConfig
 from transgrasp.synth.generate import SCENARIOS, config_digest, generate_sample, sample_id
 
@@ -159,8 +162,11 @@ def run_synth(
     summary = RunSummary(out=out)
     t_start = time.perf_counter()
     jobs = []
+    if shard[1] == 1:  # a sharded run may share ``out`` with live shards, whose annotations are being written
+        remove_temporaries(out, "annotations.json.")
     for k in shard_indices(n_scenes, shard):
         sid = sample_id(seed, k)
+        remove_temporaries(out, f"{sid}.")  # staging folders of a killed run (write_sample's ``.<id>.*``)
         state = _existing_state(out, sid, _expected(seed, k, scenario, width, height, digest))
         if state == "done":
             summary.skipped.append(sid)
@@ -173,7 +179,7 @@ def run_synth(
                     f"sample folder {out / sid} is corrupted ({state[9:]}); delete it or pass --redo-corrupted "
                     "to regenerate it"
                 )
-            shutil.rmtree(out / sid)
+            discard_dir(out / sid)
             summary.redone.append(sid)
         jobs.append((cfg, str(out), seed, k, scenario, width, height, False))
     status = {j[3]: ("redone" if sample_id(seed, j[3]) in summary.redone else "generated") for j in jobs}
