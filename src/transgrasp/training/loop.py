@@ -11,6 +11,12 @@ and each sample's augmentation gets its own generator seeded by
 ``(seed, e, index)``; checkpoints hold the torch RNG state. A run stopped at a
 checkpoint and resumed therefore takes the same steps as an uninterrupted one
 (up to floating-point non-determinism of the kernels; exact on CPU).
+
+Interruption: a checkpoint folder appears whole (staged, then renamed) and old ones are
+renamed away before they are deleted, so a run killed at any moment (SIGTERM, SIGKILL, a
+crash) leaves complete checkpoints only. Its rerun removes the staging leftovers, cuts
+``metrics.jsonl`` back to the checkpoint it resumes from (the steps after it are run, and
+logged, again) and so ends with the files of an uninterrupted run (``elapsed_s`` aside).
 """
 
 from __future__ import annotations
@@ -20,7 +26,6 @@ import contextlib
 import json
 import math
 import os
-import shutil
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -33,7 +38,7 @@ from torch import nn
 
 from transgrasp.core.config import to_dict
 from transgrasp.core.errors import InputError, TransGraspError
-from transgrasp.core.io import atomic_write_text
+from transgrasp.core.io import atomic_dir, atomic_write_text, discard_dir, remove_temporaries
 from transgrasp.training.checkpoint import (
     CONFIG_NAME,
     STATE_NAME,
@@ -247,8 +252,35 @@ def _write_yaml(data: Mapping[str, Any], path: Path) -> None:
 
 
 def _log(path: Path, row: dict[str, Any]) -> None:
-    with path.open("a") as fh:
-        fh.write(json.dumps(row) + "\n")
+    """Append one JSON line in one ``write``: a killed run leaves whole lines (the kernel finishes a write it began)."""
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+    try:
+        os.write(fd, (json.dumps(row) + "\n").encode())
+    finally:
+        os.close(fd)
+
+
+def _row_step(line: str) -> int | None:
+    """The step of a ``metrics.jsonl`` line (a log row or ``{"eval": {...}}``); None for a damaged line."""
+    try:
+        row = json.loads(line)
+        return int(row.get("eval", row)["step"])
+    except (ValueError, TypeError, KeyError, AttributeError):
+        return None
+
+
+def _trim_metrics(path: Path, step: int) -> None:
+    """Keep the rows of steps ``<= step`` (where a run restarts): the rest is logged again as it is run again."""
+    if not path.is_file():
+        return
+    lines = path.read_text().splitlines()
+    kept = [x for x in lines if (s := _row_step(x)) is not None and s <= step]
+    if kept == lines:
+        return
+    if kept:
+        atomic_write_text(path, "\n".join(kept) + "\n")
+    else:
+        path.unlink()
 
 
 def _progress(enabled: bool, name: str) -> Any:
@@ -315,6 +347,9 @@ def fit(
         raise InputError(f"{out_dir} already holds checkpoints; pass resume=True (--resume) or choose a new folder")
     if dist_info.is_main:
         out_dir.mkdir(parents=True, exist_ok=True)
+        for name in (CONFIG_NAME, "metrics.jsonl", WEIGHTS_NAME):  # what a killed run was staging
+            remove_temporaries(out_dir, f"{name}.")
+        remove_temporaries(out_dir / "checkpoints", "step_")
         _write_yaml(run_config, out_dir / CONFIG_NAME)
 
     torch.manual_seed(cfg.seed)
@@ -334,10 +369,12 @@ def fit(
     optimizer = build_optimizer(params, cfg.optim)
     scaler = torch.amp.GradScaler("cuda") if use_amp else None
     step = 0
+    window: dict[str, list[float]] = {}
     if resume and latest is not None:
         load_weights(model, latest / WEIGHTS_NAME, what=f"the {task.name} model of this run")
         state = load_state(latest / STATE_NAME)
         step = int(state["step"])
+        window = {k: [float(x) for x in v] for k, v in state.get("log_window", {}).items()}
         optimizer.load_state_dict(state["optimizer"])
         if scaler is not None and "scaler" in state:
             scaler.load_state_dict(state["scaler"])
@@ -358,27 +395,31 @@ def fit(
         )
 
     metrics_path = out_dir / "metrics.jsonl"
+    if dist_info.is_main:
+        _trim_metrics(metrics_path, step)
     result = FitResult(step=step, total_steps=total_steps, losses=[])
 
     def save_checkpoint() -> Path | None:
         if not dist_info.is_main:
             return None
         ck = out_dir / "checkpoints" / f"step_{step:08d}"
-        ck.mkdir(parents=True, exist_ok=True)
-        save_weights(model, ck / WEIGHTS_NAME)
-        _write_yaml(run_config, ck / CONFIG_NAME)
+        ck.parent.mkdir(parents=True, exist_ok=True)
         state: dict[str, Any] = {
             "step": step,
             "optimizer": optimizer.state_dict(),
             "torch_rng": torch.get_rng_state(),
+            "log_window": window,  # losses since the last metrics row: the resumed run's next row averages them too
         }
         if scaler is not None:
             state["scaler"] = scaler.state_dict()
         if device.type == "cuda":
             state["cuda_rng"] = torch.cuda.get_rng_state(device)
-        save_state(state, ck / STATE_NAME)
+        with atomic_dir(ck) as staging:
+            save_weights(model, staging / WEIGHTS_NAME)
+            _write_yaml(run_config, staging / CONFIG_NAME)
+            save_state(state, staging / STATE_NAME)
         for old in checkpoint_dirs(out_dir)[: -max(cfg.keep_checkpoints, 1)]:
-            shutil.rmtree(old)
+            discard_dir(old)
         result.checkpoint = ck
         return ck
 
@@ -396,7 +437,6 @@ def fit(
         _barrier(dist_info)
 
     task.set_train_mode(model)
-    window: dict[str, list[float]] = {}
     stopped = False
     with _progress(progress and dist_info.is_main, task.name) as bar:
         bar_id = bar.add_task(
@@ -453,6 +493,8 @@ def fit(
                     window = {}
                 if cfg.eval_every_steps > 0 and step % cfg.eval_every_steps == 0:
                     run_eval()
+                elif cfg.eval_every_steps <= 0 and (step % steps_per_epoch == 0 or step >= total_steps):
+                    run_eval()  # the epoch's end, before its checkpoint: a run resumed from that checkpoint has it
                 out_of_time = cfg.max_minutes > 0 and time.perf_counter() - t_start > 60.0 * cfg.max_minutes
                 interrupted = stop_after_steps > 0 and step >= stop_after_steps
                 if step >= total_steps:
@@ -463,8 +505,6 @@ def fit(
                 if cfg.checkpoint_every_steps > 0 and step % cfg.checkpoint_every_steps == 0:
                     save_checkpoint()
                     _barrier(dist_info)
-            if not stopped and cfg.eval_every_steps <= 0 and (step % steps_per_epoch == 0 or step >= total_steps):
-                run_eval()
 
     save_checkpoint()
     if not stopped and dist_info.is_main:
