@@ -34,7 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "stopping with an error")
     p.add_argument("--merge", nargs="+", type=Path, metavar="DIR", default=None,
                    help="merge generated folders into one annotations.json instead of generating")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, resume_hint="finished samples are kept: rerun the same command to resume")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -26,6 +26,8 @@ def register(subparsers: Any) -> None:
             "(issue schema) and DIR/trials_details.json (reasons, per-stage values, timings, config). "
             "--liquid runs the paper's liquid transport test instead (DIR/liquid.json); "
             "--label-candidates K executes K candidates per scene and writes DIR/labels.csv for `transgrasp calibrate`."
+            " Each finished trial (or labelled scene) is kept in DIR/records/: a stopped run, rerun with the same "
+            "arguments, resumes where it stopped and writes the files an uninterrupted run writes."
         ),
     )
     p.add_argument("--scenario", choices=SCENARIOS, default="single", help="single vessel or clutter (default single)")
@@ -83,7 +85,7 @@ def register(subparsers: Any) -> None:
         default=None,
         help="depth-completion weights for --depth completed (default: the shipped model)",
     )
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, resume_hint="finished trials are kept in --out: rerun the same command to resume")
 
 
 def _load_config(path: Path | None) -> Any:
@@ -119,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
     import math
 
     from transgrasp.core.config import to_dict
-    from transgrasp.core.io import atomic_save_json, check_output_path, ensure_output_dir
+    from transgrasp.core.io import atomic_save_json, check_output_path, ensure_output_dir, remove_temporaries
+    from transgrasp.trials.store import RECORDS_DIR
 
     if args.trials < 1:
         raise InputError(f"--trials must be >= 1, got {args.trials}")
@@ -141,6 +144,8 @@ def run(args: argparse.Namespace) -> int:
 
         completer_for(cfg.completion_weights)  # fail before generating any scene when no weights are there
     ensure_output_dir(args.out)
+    for name in ("trials.json", "trials_details.json", "liquid.json", "liquid_details.json", "labels.csv"):
+        remove_temporaries(args.out, f"{name}.")  # what a killed run was writing
     if args.liquid:
         return _run_liquid(args, cfg)
     if args.label_candidates:
@@ -162,6 +167,7 @@ def run(args: argparse.Namespace) -> int:
             shard=shard,
             on_trial=lambda: bar.advance(task),
             keep_first_robot=args.keyframes,
+            records=args.out / RECORDS_DIR,
         )
     summary = summarise(trials)
     atomic_save_json(
@@ -280,14 +286,13 @@ def _run_liquid(args: argparse.Namespace, cfg: Any) -> int:
 
 def _run_labels(args: argparse.Namespace, cfg: Any) -> int:
     from transgrasp.grasp.calibration import write_labels
-    from transgrasp.trials.labels import label_candidates
+    from transgrasp.trials.labels import label_scenes
+    from transgrasp.trials.store import RECORDS_DIR
 
-    rows: list[dict[str, Any]] = []
     with _progress() as bar:
         task = bar.add_task(f"labelling {args.label_candidates} candidates per scene", total=args.trials)
-        for k in range(args.trials):
-            rows += label_candidates(args.seed + k, args.scenario, args.label_candidates, args.depth, cfg)
-            bar.advance(task)
+        rows = label_scenes(args.trials, args.seed, args.scenario, args.label_candidates, args.depth, cfg,
+                            records=args.out / RECORDS_DIR, on_scene=lambda: bar.advance(task))
     if not rows:
         raise InputError("no candidate could be executed in these scenes; try other seeds")
     write_labels(args.out / "labels.csv", [{k: v for k, v in r.items() if k != "failed_stage"} for r in rows])

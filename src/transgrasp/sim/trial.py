@@ -104,9 +104,33 @@ class TrialOutcome:
             "mujoco_warnings": self.warnings,
         }
 
+    @classmethod
+    def from_record(cls, record: dict[str, Any]) -> TrialOutcome:
+        """The outcome a :meth:`to_record` dict describes (without plan, log and robot; a resumed run's
+        finished trials): ``TrialOutcome.from_record(r).to_record() == r``."""
+        stages = [
+            StageResult(s["stage"], bool(s["ok"]), s["reason"], {k: v for k, v in s.items() if k not in _STAGE_KEYS})
+            for s in record["stages"]
+        ]
+        evaluation = TrialEvaluation(
+            stages,
+            _nan_if_none(record["slip_mm"]),
+            _nan_if_none(record["max_tilt_deg"]),
+            record["spill_margin_m"],
+            record["held_object_id"],
+        )
+        return cls(evaluation, None, None, record["sim_time_s"], record["wall_time_s"], dict(record["mujoco_warnings"]))
+
+
+_STAGE_KEYS = ("stage", "ok", "reason")
+
 
 def _finite_or_none(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
+
+
+def _nan_if_none(x: float | None) -> float:
+    return float("nan") if x is None else x
 
 
 def _failed(stage: str, reason: str, t0: float, plan: Plan | None = None) -> TrialOutcome:

@@ -14,16 +14,19 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from transgrasp.core.config import to_dict
 from transgrasp.core.errors import InputError
 from transgrasp.sim.scenes import twin_scene
 from transgrasp.sim.trial import TrialOutcome
 from transgrasp.trials.config import DEPTHS, SCENARIOS, STRATEGIES, CampaignConfig
 from transgrasp.trials.grasping import execute_candidate, failed_outcome, pick_candidate, prepare_candidates
 from transgrasp.trials.scenes import SceneRejectedError, generate_scene
+from transgrasp.trials.store import RecordStore
 
 __all__ = [
     "SceneTrial",
@@ -70,6 +73,16 @@ class SceneTrial:
             "timings_s": {**self.timings_s, "trial_s": rec["wall_time_s"]},
             "mujoco_warnings": rec["mujoco_warnings"],
         }
+
+    @classmethod
+    def from_record(cls, record: dict[str, Any]) -> SceneTrial:
+        """The trial a :meth:`to_record` dict describes (its outcome without plan, log and robot)."""
+        timings = dict(record["timings_s"])
+        outcome = TrialOutcome.from_record({**record, "wall_time_s": timings.pop("trial_s")})
+        return cls(
+            record["scene_seed"], record["object_id"], record["strategy"], record["depth"], record["grasp"], outcome,
+            timings,
+        )
 
 
 def scene_trial(
@@ -151,34 +164,67 @@ def run_campaign(
     shard: tuple[int, int] = (0, 1),
     on_trial: Any = None,
     keep_first_robot: bool = False,
+    records: str | Path | None = None,
 ) -> tuple[list[SceneTrial], list[tuple[int, str]]]:
     """Trials ``k = i, i + N, ...`` (shard ``(i, N)``) of ``n_trials``; trial ``k`` tries the seeds of
     :func:`trial_seeds` until a scene has a vessel to pick (rejected scenes are listed, ``max_scene_tries`` each).
 
     Shards' outputs concatenate to the unsharded run's.
 
+    Args:
+        records: a folder of finished trials (:class:`~transgrasp.trials.store.RecordStore`): each trial is
+            saved there when done, and one found there (made with the same arguments and config) is loaded
+            instead of run, so a killed campaign resumes. With ``keep_first_robot`` the first trial is run
+            again (a loaded trial has no robot to render).
+
     Returns:
         (trials, rejected (seed, reason) pairs).
     """
     cfg = cfg or CampaignConfig()
     i_shard, n_shards = shard
+    store = None
+    if records is not None:
+        settings = {"n_trials": int(n_trials), "first_seed": int(first_seed), "scenario": scenario,
+                    "strategies": list(strategies), "depth": depth, "config": to_dict(cfg)}
+        store = RecordStore(records, "trial", settings)
     trials: list[SceneTrial] = []
     rejected: list[tuple[int, str]] = []
     for k in range(i_shard, n_trials, n_shards):
-        seeds = trial_seeds(k, n_trials, first_seed, cfg.max_scene_tries)
-        for seed in seeds:
-            try:
-                trials += scene_trial(
-                    seed, scenario, strategies, depth, cfg, keep_robot=keep_first_robot and k == i_shard
-                )
-                break
-            except SceneRejectedError as exc:
-                rejected.append((seed, str(exc)))
+        keep_robot = keep_first_robot and k == i_shard
+        done = store.load(k) if store is not None and not keep_robot else None
+        if done is not None:
+            trials += [SceneTrial.from_record(r) for r in done["trials"]]
+            rejected += [(int(seed), str(why)) for seed, why in done["rejected"]]
         else:
-            raise SceneRejectedError(f"trial {k}: none of the scenes {seeds} has a vessel to pick")
+            trials_k, rejected_k = _one_trial(k, n_trials, first_seed, scenario, strategies, depth, cfg, keep_robot)
+            if store is not None:
+                store.save(k, {"trials": [t.to_record() for t in trials_k], "rejected": rejected_k})
+            trials += trials_k
+            rejected += rejected_k
         if on_trial is not None:
             on_trial()
     return trials, rejected
+
+
+def _one_trial(
+    k: int,
+    n_trials: int,
+    first_seed: int,
+    scenario: str,
+    strategies: tuple[str, ...],
+    depth: str,
+    cfg: CampaignConfig,
+    keep_robot: bool,
+) -> tuple[list[SceneTrial], list[tuple[int, str]]]:
+    """Trial ``k``: its scene seeds in turn until one has a vessel to pick; (trials, rejected (seed, reason))."""
+    rejected: list[tuple[int, str]] = []
+    seeds = trial_seeds(k, n_trials, first_seed, cfg.max_scene_tries)
+    for seed in seeds:
+        try:
+            return scene_trial(seed, scenario, strategies, depth, cfg, keep_robot=keep_robot), rejected
+        except SceneRejectedError as exc:
+            rejected.append((seed, str(exc)))
+    raise SceneRejectedError(f"trial {k}: none of the scenes {seeds} has a vessel to pick")
 
 
 def summarise(trials: list[SceneTrial]) -> dict[str, dict[str, Any]]:

@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from transgrasp.core.config import to_dict
 from transgrasp.sim.scenes import twin_scene
 from transgrasp.trials.config import CampaignConfig
 from transgrasp.trials.grasping import execute_candidate, prepare_candidates
 from transgrasp.trials.scenes import generate_scene
+from transgrasp.trials.store import RecordStore
 
-__all__ = ["CALIBRATION_COMPONENTS", "label_candidates"]
+__all__ = ["CALIBRATION_COMPONENTS", "label_candidates", "label_scenes"]
 
 
 def label_candidates(
@@ -52,3 +56,40 @@ def label_candidates(
 
 CALIBRATION_COMPONENTS = ("raw", "radial", "angle", "centroid", "anti", "q")
 """Score components written to the calibration labels (grasp's ``COMPONENTS``)."""
+
+
+def label_scenes(
+    n_scenes: int,
+    first_seed: int,
+    scenario: str,
+    k: int,
+    depth: str,
+    cfg: CampaignConfig | None = None,
+    *,
+    records: str | Path | None = None,
+    on_scene: Callable[[], None] | None = None,
+) -> list[dict[str, Any]]:
+    """:func:`label_candidates` on scenes ``first_seed, first_seed + 1, ...`` (``n_scenes`` of them), rows in order.
+
+    ``records``: a folder of finished scenes (:class:`~transgrasp.trials.store.RecordStore`), saved as each is
+    done and loaded instead of run on a rerun with the same arguments, so a killed labelling run resumes.
+    """
+    cfg = cfg or CampaignConfig()
+    store = None
+    if records is not None:
+        settings = {"first_seed": int(first_seed), "scenario": scenario, "candidates": int(k), "depth": depth,
+                    "config": to_dict(cfg)}
+        store = RecordStore(records, "labels", settings)
+    rows: list[dict[str, Any]] = []
+    for i in range(n_scenes):
+        done = store.load(i) if store is not None else None
+        if done is None:
+            scene_rows = label_candidates(first_seed + i, scenario, k, depth, cfg)
+            if store is not None:
+                store.save(i, {"rows": scene_rows})
+        else:
+            scene_rows = done["rows"]
+        rows += scene_rows
+        if on_scene is not None:
+            on_scene()
+    return rows

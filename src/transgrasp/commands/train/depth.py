@@ -31,7 +31,7 @@ def register(sub: Any) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config value, e.g. --set train.max_steps=200 (repeatable)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (logs still go to metrics.jsonl)")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, resume_hint="continue from the last checkpoint: rerun the same command with --resume")
 
 
 def run(args: argparse.Namespace) -> int:
