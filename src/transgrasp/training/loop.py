@@ -451,7 +451,12 @@ def fit(
                 collate_fn=task.collate,
                 num_workers=cfg.num_workers,
             )
-            for batch in loader:
+            if offset:  # resumed mid-epoch: the uninterrupted run drew the loader's seed (one draw of torch's RNG)
+                with torch.random.fork_rng(devices=[]):  # at the epoch's start, before the checkpoint saved the RNG
+                    epoch_iter = iter(loader)
+            else:
+                epoch_iter = iter(loader)
+            for batch in epoch_iter:
                 lr = cfg.optim.lr * lr_factor(step, total_steps, cfg.schedule)
                 for group in optimizer.param_groups:
                     group["lr"] = lr
