@@ -36,7 +36,7 @@ def reference(tmp_path_factory) -> Path:
     return out
 
 
-def test_trials_killed_twice_resume_to_the_uninterrupted_result(reference, tmp_path) -> None:
+def test_trials_killed_twice_resume_to_the_uninterrupted_result(reference, tmp_path, capsys) -> None:
     out = tmp_path / "run"
     argv = [*ARGS, "--out", str(out)]
 
@@ -54,7 +54,9 @@ def test_trials_killed_twice_resume_to_the_uninterrupted_result(reference, tmp_p
     assert first < second < N_TRIALS
     before = mtimes(out / "records")
 
+    capsys.readouterr()
     assert main(argv) == 0
+    assert f"{second} of {N_TRIALS} trials loaded from {out / 'records'}" in capsys.readouterr().out
     assert not list(out.rglob(".*"))  # the rerun cleared what the kill left
     after = mtimes(out / "records")
     assert {k: after[k] for k in before} == before  # finished trials were loaded, not run again

@@ -155,6 +155,12 @@ def run(args: argparse.Namespace) -> int:
     strategies = STRATEGIES if args.strategy == "both" else (args.strategy,)
     shard = parse_shard(args.shard)
     t0 = time.perf_counter()
+    loaded: list[bool] = []
+
+    def advance(from_record: bool) -> None:
+        loaded.append(from_record)
+        bar.advance(task)
+
     with _progress() as bar:
         task = bar.add_task(f"{args.scenario} / {args.depth} depth", total=len(range(shard[0], args.trials, shard[1])))
         trials, rejected = run_campaign(
@@ -165,7 +171,7 @@ def run(args: argparse.Namespace) -> int:
             args.depth,
             cfg,
             shard=shard,
-            on_trial=lambda: bar.advance(task),
+            on_trial=advance,
             keep_first_robot=args.keyframes,
             records=args.out / RECORDS_DIR,
         )
@@ -217,10 +223,17 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {s} failures by stage: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
     if rejected:
         print(f"  {len(rejected)} scene(s) rejected (no stable upright vessel) and replaced by the next seed")
+    _say_loaded(sum(loaded), len(loaded), "trials", args.out / RECORDS_DIR)
     if args.keyframes:
         _keyframes(trials, args.out)
     print(f"wrote {args.out / 'trials.json'}")
     return 0
+
+
+def _say_loaded(n_loaded: int, n: int, what: str, records: Path) -> None:
+    if n_loaded:
+        print(f"  {n_loaded} of {n} {what} loaded from {records} (finished earlier with these arguments; "
+              "delete that folder to run them again)")
 
 
 def _keyframes(trials: list[Any], out: Path) -> None:
@@ -289,10 +302,17 @@ def _run_labels(args: argparse.Namespace, cfg: Any) -> int:
     from transgrasp.trials.labels import label_scenes
     from transgrasp.trials.store import RECORDS_DIR
 
+    loaded: list[bool] = []
+
+    def advance(from_record: bool) -> None:
+        loaded.append(from_record)
+        bar.advance(task)
+
     with _progress() as bar:
         task = bar.add_task(f"labelling {args.label_candidates} candidates per scene", total=args.trials)
         rows = label_scenes(args.trials, args.seed, args.scenario, args.label_candidates, args.depth, cfg,
-                            records=args.out / RECORDS_DIR, on_scene=lambda: bar.advance(task))
+                            records=args.out / RECORDS_DIR, on_scene=advance)
+    _say_loaded(sum(loaded), len(loaded), "scenes", args.out / RECORDS_DIR)
     if not rows:
         raise InputError("no candidate could be executed in these scenes; try other seeds")
     write_labels(args.out / "labels.csv", [{k: v for k, v in r.items() if k != "failed_stage"} for r in rows])

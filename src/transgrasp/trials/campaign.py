@@ -13,6 +13,7 @@ the paper's S_final with safety gates), carry it out in the twin and judge it
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -162,7 +163,7 @@ def run_campaign(
     cfg: CampaignConfig | None = None,
     *,
     shard: tuple[int, int] = (0, 1),
-    on_trial: Any = None,
+    on_trial: Callable[[bool], None] | None = None,
     keep_first_robot: bool = False,
     records: str | Path | None = None,
 ) -> tuple[list[SceneTrial], list[tuple[int, str]]]:
@@ -172,6 +173,7 @@ def run_campaign(
     Shards' outputs concatenate to the unsharded run's.
 
     Args:
+        on_trial: called after each trial with ``True`` when it was loaded from ``records``.
         records: a folder of finished trials (:class:`~transgrasp.trials.store.RecordStore`): each trial is
             saved there when done, and one found there (made with the same arguments and config) is loaded
             instead of run, so a killed campaign resumes. With ``keep_first_robot`` the first trial is run
@@ -202,7 +204,7 @@ def run_campaign(
             trials += trials_k
             rejected += rejected_k
         if on_trial is not None:
-            on_trial()
+            on_trial(done is not None)
     return trials, rejected
 
 

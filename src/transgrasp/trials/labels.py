@@ -67,12 +67,13 @@ def label_scenes(
     cfg: CampaignConfig | None = None,
     *,
     records: str | Path | None = None,
-    on_scene: Callable[[], None] | None = None,
+    on_scene: Callable[[bool], None] | None = None,
 ) -> list[dict[str, Any]]:
     """:func:`label_candidates` on scenes ``first_seed, first_seed + 1, ...`` (``n_scenes`` of them), rows in order.
 
     ``records``: a folder of finished scenes (:class:`~transgrasp.trials.store.RecordStore`), saved as each is
     done and loaded instead of run on a rerun with the same arguments, so a killed labelling run resumes.
+    ``on_scene(loaded)`` is called after each scene (``loaded``: it came from ``records``).
     """
     cfg = cfg or CampaignConfig()
     store = None
@@ -91,5 +92,5 @@ def label_scenes(
             scene_rows = done["rows"]
         rows += scene_rows
         if on_scene is not None:
-            on_scene()
+            on_scene(done is not None)
     return rows

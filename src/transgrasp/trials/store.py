@@ -15,6 +15,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from transgrasp import __version__
 from transgrasp.core.io import atomic_save_json, remove_temporaries
 
 __all__ = ["RECORDS_DIR", "RecordStore", "settings_digest"]
@@ -35,13 +36,13 @@ class RecordStore:
         folder: e.g. ``OUT/records``.
         kind: file-name stem of this kind of unit (``trial``, ``labels``).
         settings: everything a unit's result depends on (JSON-ready); a record made with other
-            settings does not count.
+            settings, or by another version of the package, does not count.
     """
 
     def __init__(self, folder: str | Path, kind: str, settings: Mapping[str, Any]):
         self.folder = Path(folder)
         self.kind = kind
-        self.digest = settings_digest(settings)
+        self.digest = settings_digest({**settings, "transgrasp_version": __version__})
 
     def path(self, k: int) -> Path:
         return self.folder / f"{self.kind}_{int(k):06d}.json"
