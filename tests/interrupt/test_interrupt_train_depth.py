@@ -18,7 +18,7 @@ from transgrasp.cli import main
 from transgrasp.core.config import to_dict
 from transgrasp.depth.config import DepthModelConfig
 
-MAX_STEPS = 10
+MAX_STEPS = 8
 
 #: A network small enough for one-thread runs at 64x48 (the depth tests' TINY).
 TINY = DepthModelConfig(

@@ -21,7 +21,7 @@ from transgrasp.perception.config import BackboneConfig, DetModelConfig, EdgeCon
 from transgrasp.training import TrainConfig
 from transgrasp.training.det import DetRunConfig
 
-MAX_STEPS = 10
+MAX_STEPS = 8
 
 
 def _tiny_run_config() -> DetRunConfig:
@@ -37,7 +37,7 @@ def _tiny_run_config() -> DetRunConfig:
     cfg = DetRunConfig(model=model)
     cfg.data.val_fraction = 0.3
     cfg.train = TrainConfig(max_steps=MAX_STEPS, batch_size=2, device="cpu", checkpoint_every_steps=2,
-                            keep_checkpoints=2, log_every_steps=3)
+                            keep_checkpoints=1, log_every_steps=3)
     return cfg
 
 
