@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 from interrupt_kit import assert_clean_sigterm, assert_complete, signal_when, write_toy_dataset
-from train_kit import assert_same_run, latest_step, steps_logged
+from train_kit import assert_same_run, latest_step, logged_past_checkpoint, steps_logged
 
 from transgrasp.cli import main
 from transgrasp.core.config import to_dict
@@ -51,12 +51,13 @@ def test_train_depth_killed_twice_resumes_to_the_uninterrupted_run(setup, tmp_pa
     run = tmp_path / "run"
     argv = ["train", "depth", "--config", str(config), "--data", str(data), "--out", str(run), "--no-progress"]
 
-    code, err = signal_when(argv, lambda: latest_step(run) >= 2, signal.SIGTERM, tmp_path / "logs")
+    code, err = signal_when(argv, lambda: logged_past_checkpoint(run), signal.SIGTERM, tmp_path / "logs")
     assert_clean_sigterm(code, err, "train depth")
     assert "--resume" in err.strip().splitlines()[-1]
     assert assert_complete(run) == []  # SIGTERM unwinds: no staging left
     first = latest_step(run)
     assert 2 <= first < MAX_STEPS and not (run / "model.safetensors").exists()
+    assert max(s for s, _ in steps_logged(run)) > first  # rows the resumed run must drop and log again
 
     code, _ = signal_when([*argv, "--resume"], lambda: latest_step(run) > first, signal.SIGKILL, tmp_path / "logs")
     assert code == -signal.SIGKILL

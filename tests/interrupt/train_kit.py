@@ -19,6 +19,23 @@ def latest_step(run: Path) -> int:
     return 0 if latest is None else int(latest.name.split("_")[1])
 
 
+def logged_past_checkpoint(run: Path, after: int = 0) -> bool:
+    """True once ``run``'s latest checkpoint is past step ``after`` and a metrics row is past that checkpoint: a
+    kill now leaves rows the resumed run must drop (it logs those steps again). Poll-safe (a torn line is skipped)."""
+    latest = latest_step(run)
+    if latest <= after:
+        return False
+    path = run / "metrics.jsonl"
+    for line in path.read_text().splitlines() if path.is_file() else []:
+        try:
+            row = json.loads(line)
+        except ValueError:
+            continue
+        if int(row.get("eval", row)["step"]) > latest:
+            return True
+    return False
+
+
 def steps_logged(run: Path) -> list[tuple[int, str]]:
     """``(step, raw line)`` of every ``metrics.jsonl`` row (eval rows included)."""
     path = run / "metrics.jsonl"
