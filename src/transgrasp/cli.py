@@ -19,6 +19,7 @@ from types import FrameType
 
 from transgrasp import __version__
 from transgrasp.core.errors import TransGraspError
+from transgrasp.core.interrupt import TerminatedError, clear_stop, request_stop, stop_requested
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -43,20 +44,14 @@ def one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
-class TerminatedError(BaseException):
-    """SIGTERM arrived (``kill``, a scheduler's stop or pre-emption); raised in the main thread by :func:`main`.
-
-    A ``BaseException``, as ``KeyboardInterrupt`` is, so no ``except Exception`` swallows it and every
-    ``finally`` on the way out runs (the atomic writers remove their temporary files).
-    """
-
-
 def _ignore_signal(signum: int, frame: FrameType | None) -> None:
     """A second SIGTERM while the first one unwinds is ignored, so the clean-up is not cut short."""
 
 
 def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    """SIGTERM: note the stop (the loops check it where C code swallowed the exception), then raise at once."""
     signal.signal(signal.SIGTERM, _ignore_signal)  # a Python handler, not SIG_IGN: spawned workers must not inherit it
+    request_stop()
     raise TerminatedError
 
 
@@ -69,7 +64,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     (``TRANSGRASP_TRACEBACK=1`` re-raises it with the traceback). An interrupted or terminated command prints
     one line (no traceback) and leaves only complete files: every output is written atomically, and the
     long-running commands (``synth``, ``train``, ``trials``) keep their finished work for a rerun to resume
-    (the line says how: a command's ``resume_hint`` default).
+    (the line says how: a command's ``resume_hint`` default). Any error raised after a SIGTERM counts as
+    the termination (C code may turn the signal's exception into another one, see :mod:`transgrasp.core.interrupt`).
     """
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -81,18 +77,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     hint = getattr(args, "resume_hint", None)
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
+    clear_stop()
+    terminated = f"{name}: terminated (SIGTERM)" + (f"; {hint}" if hint else "")
     try:
         return int(args.func(args) or 0)
     except TransGraspError as exc:
+        if stop_requested():
+            print(terminated, file=sys.stderr)
+            return 143
         print(f"{name}: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{name}: interrupted" + (f"; {hint}" if hint else ""), file=sys.stderr)
         return 130
     except TerminatedError:
-        print(f"{name}: terminated (SIGTERM)" + (f"; {hint}" if hint else ""), file=sys.stderr)
+        print(terminated, file=sys.stderr)
         return 143
     except Exception as exc:  # last resort: not a user error (those are TransGraspError), so say it is a bug
+        if stop_requested():
+            print(terminated, file=sys.stderr)
+            return 143
         if os.environ.get("TRANSGRASP_TRACEBACK"):
             raise
         kind = "internal error"
@@ -105,6 +109,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return 1
     finally:
+        clear_stop()
         if in_main_thread:
             signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
