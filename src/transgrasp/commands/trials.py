@@ -252,6 +252,7 @@ def _keyframes(trials: list[Any], out: Path) -> None:
 
 
 def _run_liquid(args: argparse.Namespace, cfg: Any) -> int:
+    from transgrasp.core.interrupt import check_stop
     from transgrasp.core.io import atomic_save_json
     from transgrasp.trials.liquid import LIQUID_VESSELS, liquid_trial
 
@@ -283,6 +284,7 @@ def _run_liquid(args: argparse.Namespace, cfg: Any) -> int:
                 render_keyframes(lt.outcome.robot, args.out / f"keyframes_{name}", target_id=1)
             except KeyframeUnavailableError as exc:
                 print(f"keyframes skipped: {exc}")
+    check_stop()  # trials run while a stop arrived may be off (see transgrasp.core.interrupt): write nothing
     atomic_save_json(args.out / "liquid.json", {"trials": records})
     atomic_save_json(
         args.out / "liquid_details.json",

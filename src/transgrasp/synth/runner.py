@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from transgrasp.core.errors import InputError
+from transgrasp.core.interrupt import check_stop
 from transgrasp.core.io import discard_dir, remove_temporaries
 from transgrasp.synth.config import SynthConfig
 from transgrasp.synth.generate import SCENARIOS, config_digest, generate_sample, sample_id
@@ -113,6 +114,7 @@ def _work(job: tuple[SynthConfig, str, int, int, str, int, int, bool]) -> tuple[
 
     cfg, out, seed, index, scenario, width, height, overwrite = job
     s = generate_sample(cfg, seed=seed, index=index, scenario=scenario, width=width, height=height)
+    check_stop()  # a sample generated while a stop arrived may be off: not kept (see transgrasp.core.interrupt)
     t0 = time.perf_counter()
     write_sample(out, s.sample_id, rgb=s.rgb, depth_raw_m=s.depth_raw_m, depth_gt_m=s.depth_gt_m,
                  normals_gt=s.normals_gt, instance_ids=s.instance_ids, meta=s.meta, depth_scale=cfg.depth_scale,
@@ -200,6 +202,7 @@ def run_synth(
         with ctx.Pool(workers, initializer=_init_worker, initargs=(threads,)) as pool:
             for result in pool.imap_unordered(_work, jobs):
                 _record(*result)
+    check_stop()
     coco = build_coco(out, list_samples(out))
     ann = out / "annotations.json"
     try:

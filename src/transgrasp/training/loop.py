@@ -14,7 +14,8 @@ checkpoint and resumed therefore takes the same steps as an uninterrupted one
 
 Interruption: a checkpoint folder appears whole (staged, then renamed) and old ones are
 renamed away before they are deleted, so a run killed at any moment (SIGTERM, SIGKILL, a
-crash) leaves complete checkpoints only. Its rerun removes the staging leftovers, cuts
+crash) leaves complete checkpoints only; after a SIGTERM no checkpoint is written at all
+(:func:`~transgrasp.core.interrupt.check_stop`). Its rerun removes the staging leftovers, cuts
 ``metrics.jsonl`` back to the checkpoint it resumes from (the steps after it are run, and
 logged, again) and so ends with the files of an uninterrupted run (``elapsed_s`` aside).
 """
@@ -38,6 +39,7 @@ from torch import nn
 
 from transgrasp.core.config import to_dict
 from transgrasp.core.errors import InputError, TransGraspError
+from transgrasp.core.interrupt import check_stop
 from transgrasp.core.io import atomic_dir, atomic_write_text, discard_dir, remove_temporaries
 from transgrasp.training.checkpoint import (
     CONFIG_NAME,
@@ -400,6 +402,7 @@ def fit(
     result = FitResult(step=step, total_steps=total_steps, losses=[])
 
     def save_checkpoint() -> Path | None:
+        check_stop()  # a step run while a stop arrived may be off: the run resumes from the checkpoint before it
         if not dist_info.is_main:
             return None
         ck = out_dir / "checkpoints" / f"step_{step:08d}"
@@ -457,6 +460,7 @@ def fit(
             else:
                 epoch_iter = iter(loader)
             for batch in epoch_iter:
+                check_stop()
                 lr = cfg.optim.lr * lr_factor(step, total_steps, cfg.schedule)
                 for group in optimizer.param_groups:
                     group["lr"] = lr
@@ -513,6 +517,7 @@ def fit(
 
     save_checkpoint()
     if not stopped and dist_info.is_main:
+        check_stop()
         save_weights(model, out_dir / WEIGHTS_NAME)
         result.weights = out_dir / WEIGHTS_NAME
     _barrier(dist_info)

@@ -22,6 +22,7 @@ import numpy as np
 
 from transgrasp.core.config import to_dict
 from transgrasp.core.errors import InputError
+from transgrasp.core.interrupt import check_stop
 from transgrasp.sim.scenes import twin_scene
 from transgrasp.sim.trial import TrialOutcome
 from transgrasp.trials.config import DEPTHS, SCENARIOS, STRATEGIES, CampaignConfig
@@ -199,12 +200,14 @@ def run_campaign(
             rejected += [(int(seed), str(why)) for seed, why in done["rejected"]]
         else:
             trials_k, rejected_k = _one_trial(k, n_trials, first_seed, scenario, strategies, depth, cfg, keep_robot)
+            check_stop()  # a trial run while a stop arrived may be off: not kept (see transgrasp.core.interrupt)
             if store is not None:
                 store.save(k, {"trials": [t.to_record() for t in trials_k], "rejected": rejected_k})
             trials += trials_k
             rejected += rejected_k
         if on_trial is not None:
             on_trial(done is not None)
+    check_stop()
     return trials, rejected
 
 

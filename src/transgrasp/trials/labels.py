@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from transgrasp.core.config import to_dict
+from transgrasp.core.interrupt import check_stop
 from transgrasp.sim.scenes import twin_scene
 from transgrasp.trials.config import CampaignConfig
 from transgrasp.trials.grasping import execute_candidate, prepare_candidates
@@ -86,6 +87,7 @@ def label_scenes(
         done = store.load(i) if store is not None else None
         if done is None:
             scene_rows = label_candidates(first_seed + i, scenario, k, depth, cfg)
+            check_stop()  # a scene labelled while a stop arrived may be off: not kept
             if store is not None:
                 store.save(i, {"rows": scene_rows})
         else:
@@ -93,4 +95,5 @@ def label_scenes(
         rows += scene_rows
         if on_scene is not None:
             on_scene(done is not None)
+    check_stop()
     return rows
