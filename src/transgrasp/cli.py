@@ -11,11 +11,15 @@ import argparse
 import importlib
 import os
 import pkgutil
+import signal
 import sys
+import threading
 from collections.abc import Sequence
+from types import FrameType
 
 from transgrasp import __version__
 from transgrasp.core.errors import TransGraspError
+from transgrasp.core.interrupt import TerminatedError, clear_stop, request_stop, stop_requested
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -40,12 +44,28 @@ def one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
+def _ignore_signal(signum: int, frame: FrameType | None) -> None:
+    """A second SIGTERM while the first one unwinds is ignored, so the clean-up is not cut short."""
+
+
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    """SIGTERM: note the stop (the loops check it where C code swallowed the exception), then raise at once."""
+    signal.signal(signal.SIGTERM, _ignore_signal)  # a Python handler, not SIG_IGN: spawned workers must not inherit it
+    request_stop()
+    raise TerminatedError
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run one command; exit codes: 0 done (a refusal included), 2 bad input or usage, 1 a bug, 130 interrupted.
+    """Run one command; exit codes: 0 done (a refusal included), 2 bad input or usage, 1 a bug, 130 interrupted
+    (Ctrl-C, SIGINT), 143 terminated (SIGTERM; 128 + 15, what a shell reports for a process SIGTERM killed).
 
     User errors are raised as :class:`~transgrasp.core.errors.TransGraspError` where the input
     enters and print one line that names the fix. Anything else is a bug: one line that says so
-    (``TRANSGRASP_TRACEBACK=1`` re-raises it with the traceback).
+    (``TRANSGRASP_TRACEBACK=1`` re-raises it with the traceback). An interrupted or terminated command prints
+    one line (no traceback) and leaves only complete files: every output is written atomically, and the
+    long-running commands (``synth``, ``train``, ``trials``) keep their finished work for a rerun to resume
+    (the line says how: a command's ``resume_hint`` default). Any error raised after a SIGTERM counts as
+    the termination (C code may turn the signal's exception into another one, see :mod:`transgrasp.core.interrupt`).
     """
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -54,15 +74,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     stage = getattr(args, f"{args.command}_command", None)
     name = f"transgrasp {args.command}" + (f" {stage}" if stage else "")
+    hint = getattr(args, "resume_hint", None)
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
+    clear_stop()
+    terminated = f"{name}: terminated (SIGTERM)" + (f"; {hint}" if hint else "")
     try:
         return int(args.func(args) or 0)
     except TransGraspError as exc:
+        if stop_requested():
+            print(terminated, file=sys.stderr)
+            return 143
         print(f"{name}: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        print(f"{name}: interrupted" + (f"; {hint}" if hint else ""), file=sys.stderr)
         return 130
+    except TerminatedError:
+        print(terminated, file=sys.stderr)
+        return 143
     except Exception as exc:  # last resort: not a user error (those are TransGraspError), so say it is a bug
+        if stop_requested():
+            print(terminated, file=sys.stderr)
+            return 143
         if os.environ.get("TRANSGRASP_TRACEBACK"):
             raise
         kind = "internal error"
@@ -74,6 +108,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 1
+    finally:
+        clear_stop()
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
 if __name__ == "__main__":

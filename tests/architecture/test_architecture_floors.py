@@ -38,22 +38,10 @@ FLOORS: tuple[tuple[str, tuple[tuple[str, ...], ...]], ...] = (
     )),
     ("training", (("training",),)),
     ("pipeline", (("pipeline", "frame_io"), ("report",), ("results",))),
-    # the twin campaigns that run the user's Pipeline on synthetic scenes (sim/campaign.py moves here)
+    # the twin campaigns that run the user's Pipeline on synthetic scenes
     ("trials", (("trials",),)),
     ("cli", (("demo", "bench"), ("commands",), ("cli",), ("__main__",))),
 )
-
-# Arrows that come only from sim/campaign.py (and sim/views.py, which only it imports): they go when the
-# campaign layer moves above the pipeline. TEMPORARY — empty this set then; nothing may be added to it.
-PENDING_CAMPAIGN_MOVE: frozenset[tuple[str, str]] = frozenset({
-    ("transgrasp.sim.campaign", "transgrasp.pipeline"),
-    ("transgrasp.sim.campaign", "transgrasp.synth.camera"),
-    ("transgrasp.sim.campaign", "transgrasp.synth.config"),
-    ("transgrasp.sim.campaign", "transgrasp.synth.generate"),
-    ("transgrasp.sim.campaign", "transgrasp.synth.scene"),
-    ("transgrasp.sim.views", "transgrasp.synth.render"),
-})
-
 
 def _storeys() -> dict[str, int]:
     order: dict[str, int] = {}
@@ -144,7 +132,7 @@ def arrows_not_down(graph: dict[str, dict[str, int]]) -> list[str]:
         src = room_of(module)
         for target, line in edges.items():
             dst = room_of(target)
-            if dst == src or (module, target) in PENDING_CAMPAIGN_MOVE:
+            if dst == src:
                 continue
             if STOREY.get(dst, len(STOREY)) >= STOREY.get(src, -1):
                 way = "sideways" if STOREY.get(dst) == STOREY.get(src) else "up"
@@ -169,18 +157,12 @@ def test_upward_and_sideways_arrows_are_found() -> None:
     ]
 
 
-def test_pending_arrows_still_exist() -> None:
-    """The temporary set holds only arrows that are really there: an arrow that went leaves it at once."""
-    gone = sorted(f"{a} -> {b}" for a, b in PENDING_CAMPAIGN_MOVE if b not in GRAPH.get(a, {}))
-    assert not gone, f"no longer imported, drop from PENDING_CAMPAIGN_MOVE: {gone}"
-
-
-def room_graph(*, pending: bool = False) -> dict[str, set[str]]:
-    """Room -> the other rooms it imports (the arrows of :data:`PENDING_CAMPAIGN_MOVE` only with ``pending``)."""
+def room_graph() -> dict[str, set[str]]:
+    """Room -> the other rooms it imports."""
     rooms: dict[str, set[str]] = {room_of(m): set() for m in MODULES}
     for module, edges in GRAPH.items():
         for target in edges:
-            if room_of(target) != room_of(module) and (pending or (module, target) not in PENDING_CAMPAIGN_MOVE):
+            if room_of(target) != room_of(module):
                 rooms[room_of(module)].add(room_of(target))
     return rooms
 

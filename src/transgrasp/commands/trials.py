@@ -26,6 +26,8 @@ def register(subparsers: Any) -> None:
             "(issue schema) and DIR/trials_details.json (reasons, per-stage values, timings, config). "
             "--liquid runs the paper's liquid transport test instead (DIR/liquid.json); "
             "--label-candidates K executes K candidates per scene and writes DIR/labels.csv for `transgrasp calibrate`."
+            " Each finished trial (or labelled scene) is kept in DIR/records/: a stopped run, rerun with the same "
+            "arguments, resumes where it stopped and writes the files an uninterrupted run writes."
         ),
     )
     p.add_argument("--scenario", choices=SCENARIOS, default="single", help="single vessel or clutter (default single)")
@@ -83,12 +85,12 @@ def register(subparsers: Any) -> None:
         default=None,
         help="depth-completion weights for --depth completed (default: the shipped model)",
     )
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, resume_hint="finished trials are kept in --out: rerun the same command to resume")
 
 
 def _load_config(path: Path | None) -> Any:
     from transgrasp.core.config import load_yaml
-    from transgrasp.sim.campaign import CampaignConfig
+    from transgrasp.trials.config import CampaignConfig
 
     if path is None:
         return CampaignConfig()
@@ -119,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
     import math
 
     from transgrasp.core.config import to_dict
-    from transgrasp.core.io import atomic_save_json, check_output_path, ensure_output_dir
+    from transgrasp.core.io import atomic_save_json, check_output_path, ensure_output_dir, remove_temporaries
+    from transgrasp.trials.store import RECORDS_DIR
 
     if args.trials < 1:
         raise InputError(f"--trials must be >= 1, got {args.trials}")
@@ -137,19 +140,27 @@ def run(args: argparse.Namespace) -> int:
     if args.completion_weights is not None:
         cfg.completion_weights = str(args.completion_weights)
     if args.depth == "completed" and not args.liquid:
-        from transgrasp.sim.campaign import completer_for
+        from transgrasp.trials.grasping import completer_for
 
         completer_for(cfg.completion_weights)  # fail before generating any scene when no weights are there
     ensure_output_dir(args.out)
+    for name in ("trials.json", "trials_details.json", "liquid.json", "liquid_details.json", "labels.csv"):
+        remove_temporaries(args.out, f"{name}.")  # what a killed run was writing
     if args.liquid:
         return _run_liquid(args, cfg)
     if args.label_candidates:
         return _run_labels(args, cfg)
-    from transgrasp.sim.campaign import failure_counts, format_table, parse_shard, run_campaign, summarise
+    from transgrasp.trials.campaign import failure_counts, format_table, parse_shard, run_campaign, summarise
 
     strategies = STRATEGIES if args.strategy == "both" else (args.strategy,)
     shard = parse_shard(args.shard)
     t0 = time.perf_counter()
+    loaded: list[bool] = []
+
+    def advance(from_record: bool) -> None:
+        loaded.append(from_record)
+        bar.advance(task)
+
     with _progress() as bar:
         task = bar.add_task(f"{args.scenario} / {args.depth} depth", total=len(range(shard[0], args.trials, shard[1])))
         trials, rejected = run_campaign(
@@ -160,8 +171,9 @@ def run(args: argparse.Namespace) -> int:
             args.depth,
             cfg,
             shard=shard,
-            on_trial=lambda: bar.advance(task),
+            on_trial=advance,
             keep_first_robot=args.keyframes,
+            records=args.out / RECORDS_DIR,
         )
     summary = summarise(trials)
     atomic_save_json(
@@ -211,10 +223,17 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {s} failures by stage: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
     if rejected:
         print(f"  {len(rejected)} scene(s) rejected (no stable upright vessel) and replaced by the next seed")
+    _say_loaded(sum(loaded), len(loaded), "trials", args.out / RECORDS_DIR)
     if args.keyframes:
         _keyframes(trials, args.out)
     print(f"wrote {args.out / 'trials.json'}")
     return 0
+
+
+def _say_loaded(n_loaded: int, n: int, what: str, records: Path) -> None:
+    if n_loaded:
+        print(f"  {n_loaded} of {n} {what} loaded from {records} (finished earlier with these arguments; "
+              "delete that folder to run them again)")
 
 
 def _keyframes(trials: list[Any], out: Path) -> None:
@@ -233,8 +252,9 @@ def _keyframes(trials: list[Any], out: Path) -> None:
 
 
 def _run_liquid(args: argparse.Namespace, cfg: Any) -> int:
+    from transgrasp.core.interrupt import check_stop
     from transgrasp.core.io import atomic_save_json
-    from transgrasp.sim.campaign import LIQUID_VESSELS, liquid_trial
+    from transgrasp.trials.liquid import LIQUID_VESSELS, liquid_trial
 
     rows, records, details = [], [], []
     for name in LIQUID_VESSELS:
@@ -264,6 +284,7 @@ def _run_liquid(args: argparse.Namespace, cfg: Any) -> int:
                 render_keyframes(lt.outcome.robot, args.out / f"keyframes_{name}", target_id=1)
             except KeyframeUnavailableError as exc:
                 print(f"keyframes skipped: {exc}")
+    check_stop()  # trials run while a stop arrived may be off (see transgrasp.core.interrupt): write nothing
     atomic_save_json(args.out / "liquid.json", {"trials": records})
     atomic_save_json(
         args.out / "liquid_details.json",
@@ -280,14 +301,20 @@ def _run_liquid(args: argparse.Namespace, cfg: Any) -> int:
 
 def _run_labels(args: argparse.Namespace, cfg: Any) -> int:
     from transgrasp.grasp.calibration import write_labels
-    from transgrasp.sim.campaign import label_candidates
+    from transgrasp.trials.labels import label_scenes
+    from transgrasp.trials.store import RECORDS_DIR
 
-    rows: list[dict[str, Any]] = []
+    loaded: list[bool] = []
+
+    def advance(from_record: bool) -> None:
+        loaded.append(from_record)
+        bar.advance(task)
+
     with _progress() as bar:
         task = bar.add_task(f"labelling {args.label_candidates} candidates per scene", total=args.trials)
-        for k in range(args.trials):
-            rows += label_candidates(args.seed + k, args.scenario, args.label_candidates, args.depth, cfg)
-            bar.advance(task)
+        rows = label_scenes(args.trials, args.seed, args.scenario, args.label_candidates, args.depth, cfg,
+                            records=args.out / RECORDS_DIR, on_scene=advance)
+    _say_loaded(sum(loaded), len(loaded), "scenes", args.out / RECORDS_DIR)
     if not rows:
         raise InputError("no candidate could be executed in these scenes; try other seeds")
     write_labels(args.out / "labels.csv", [{k: v for k, v in r.items() if k != "failed_stage"} for r in rows])

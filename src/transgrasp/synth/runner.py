@@ -10,6 +10,9 @@ Guarantees
 - A sample folder appears atomically (written to a temporary folder, then renamed).
 - Resuming skips finished samples after checking they were made by the same settings;
   a corrupted folder is an error (or, with ``redo_corrupted``, regenerated).
+- A killed run (SIGTERM, SIGKILL, a crash) leaves only complete sample folders and its hidden
+  staging folders; the rerun removes the staging folders of its own samples (and, unsharded, of
+  ``annotations.json``) before it starts, then generates what is missing.
 """
 
 from __future__ import annotations
@@ -17,7 +20,6 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
-import shutil
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -25,6 +27,8 @@ from pathlib import Path
 from typing import Any
 
 from transgrasp.core.errors import InputError
+from transgrasp.core.interrupt import check_stop
+from transgrasp.core.io import discard_dir, remove_temporaries
 from transgrasp.synth.config import SynthConfig
 from transgrasp.synth.generate import SCENARIOS, config_digest, generate_sample, sample_id
 
@@ -110,6 +114,7 @@ def _work(job: tuple[SynthConfig, str, int, int, str, int, int, bool]) -> tuple[
 
     cfg, out, seed, index, scenario, width, height, overwrite = job
     s = generate_sample(cfg, seed=seed, index=index, scenario=scenario, width=width, height=height)
+    check_stop()  # a sample generated while a stop arrived may be off: not kept (see transgrasp.core.interrupt)
     t0 = time.perf_counter()
     write_sample(out, s.sample_id, rgb=s.rgb, depth_raw_m=s.depth_raw_m, depth_gt_m=s.depth_gt_m,
                  normals_gt=s.normals_gt, instance_ids=s.instance_ids, meta=s.meta, depth_scale=cfg.depth_scale,
@@ -159,8 +164,11 @@ def run_synth(
     summary = RunSummary(out=out)
     t_start = time.perf_counter()
     jobs = []
+    if shard[1] == 1:  # a sharded run may share ``out`` with live shards, whose annotations are being written
+        remove_temporaries(out, "annotations.json.")
     for k in shard_indices(n_scenes, shard):
         sid = sample_id(seed, k)
+        remove_temporaries(out, f"{sid}.")  # staging folders of a killed run (write_sample's ``.<id>.*``)
         state = _existing_state(out, sid, _expected(seed, k, scenario, width, height, digest))
         if state == "done":
             summary.skipped.append(sid)
@@ -173,7 +181,7 @@ def run_synth(
                     f"sample folder {out / sid} is corrupted ({state[9:]}); delete it or pass --redo-corrupted "
                     "to regenerate it"
                 )
-            shutil.rmtree(out / sid)
+            discard_dir(out / sid)
             summary.redone.append(sid)
         jobs.append((cfg, str(out), seed, k, scenario, width, height, False))
     status = {j[3]: ("redone" if sample_id(seed, j[3]) in summary.redone else "generated") for j in jobs}
@@ -194,6 +202,7 @@ def run_synth(
         with ctx.Pool(workers, initializer=_init_worker, initargs=(threads,)) as pool:
             for result in pool.imap_unordered(_work, jobs):
                 _record(*result)
+    check_stop()
     coco = build_coco(out, list_samples(out))
     ann = out / "annotations.json"
     try:
