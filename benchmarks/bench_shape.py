@@ -4,6 +4,8 @@
   (always), and on the real Tracebot frames with their true masks when ``../shared/real`` is beside the repo.
 * ``pipeline_1280x720_s``: the pipeline end to end on the real frames (true masks, and the shipped detector),
   one-view models, no plan — what ``transgrasp grasp`` runs after reading the files.
+* ``consistency_stage``: the stage on the detector's masks (issue 16), ms per detection: the mask-only
+  pre-check alone, and the whole stage (pre-check, fits of what survives it, merges, checks).
 Targets: fitting <= 50 ms per object, ``grasp`` <= 1.0 s at 1280x720 on 2 cores.
 """
 
@@ -79,7 +81,46 @@ def real_frames() -> dict[str, object]:
     }
     if total_net:
         out["pipeline_network_masks_s"] = _stats(total_net)
+    if net is not None:
+        out["consistency_stage"] = consistency_stage(frames, net)
     return out
+
+
+def consistency_stage(frames, net) -> dict[str, object]:  # type: ignore[no-untyped-def]
+    """The consistency stage on the shipped detector's masks: ms per detection for the mask-only pre-check and
+    for the whole stage (pre-check, model fits of the survivors, merges, checks), issue 16's <= 30 ms target."""
+    from transgrasp.geometry.projection import backproject
+    from transgrasp.shape import fit_object_model
+    from transgrasp.shape.consistency import run_consistency
+    from transgrasp.shape.verify import precheck_mask
+
+    cfg = net.config
+    pre_ms, stage_ms, n_det, n_pre = [], [], 0, 0
+    for i in range(len(frames)):
+        fr = frames[i].frame
+        inst = net.segmenter(fr.rgb)
+        if len(inst) == 0:
+            continue
+        occ = inst.masks.any(axis=0)
+        table = net._fit_table(backproject(fr.depth_m, fr.intrinsics, mask=(fr.depth_m > 0) & ~occ), fr, [])
+        plane = (np.asarray(table.normal), float(table.offset_m))
+
+        def fit(mask: np.ndarray, occupied: np.ndarray, fr=fr, table=table):  # type: ignore[no-untyped-def]
+            others = occupied & ~mask
+            return fit_object_model(mask, fr.intrinsics, table, depth_m=fr.depth_m,
+                                    occluders=others if others.any() else None, cfg=cfg.shape)
+
+        for m in inst.masks:
+            t0 = time.perf_counter()
+            n_pre += precheck_mask(m, fr.depth_m, fr.intrinsics, plane[0], plane[1], occ, cfg.verify) is not None
+            pre_ms.append((time.perf_counter() - t0) * 1e3)
+        t0 = time.perf_counter()
+        run_consistency(inst.masks, inst.scores, inst.labels, fit, fr.depth_m, fr.intrinsics, plane, cfg.verify,
+                        occupied=occ)
+        stage_ms.append((time.perf_counter() - t0) * 1e3 / len(inst))
+        n_det += len(inst)
+    return {"detections": n_det, "dropped_by_precheck": n_pre, "precheck_ms_per_detection": _stats(pre_ms),
+            "stage_ms_per_detection": _stats(stage_ms), "target_ms_per_detection": 30}
 
 
 def main() -> None:

@@ -234,3 +234,48 @@ def test_a_band_the_mask_misses_does_not_cut_the_model(view):
     assert abs(fixed.height_m - whole.height_m) < 3e-3  # as tall as the model of the whole mask
     assert abs(fixed.radius_at(0.5 * H) - R) < 1.5e-3  # bridged to the radius around the band
     assert not isinstance(cut, RevolutionModel) or cut.height_m < 0.75 * H  # without the bridge: the top is lost
+
+
+def test_bridge_dips_leaves_a_gap_to_mere_noise_above_the_top():
+    from transgrasp.shape.fit import bridge_dips
+
+    body_then_noise = np.array([0.03, 0.03, 0.03, 0.0, 0.0, 0.004, 0.004])  # 4 mm of outline noise past the top
+    np.testing.assert_array_equal(bridge_dips(body_then_noise, 3), body_then_noise)
+    body_then_cap = np.array([0.03, 0.03, 0.03, 0.0, 0.0, 0.02, 0.02])  # a cap two thirds as wide: bridged
+    np.testing.assert_allclose(bridge_dips(body_then_cap, 3), [0.03, 0.03, 0.03, 0.02, 0.02, 0.02, 0.02])
+
+
+def test_seen_through_the_bench_threshold_either_side(view):
+    # glass seen through ends on the bench it stands on; past the bench's edge the sensor sees the floor instead
+    from transgrasp.shape.verify import check_model, seen_through_bench
+
+    _, plane, _, model, depth = view
+    mask = depth > 0
+    bench = bench_depth(plane)
+    plane_ab = (plane.normal, plane.offset_m)
+    see_through = np.where(mask, bench, bench).astype(np.float32)  # every return in the mask on the bench behind
+    n, share = seen_through_bench(model, mask, see_through, K_D435, plane.normal, plane.offset_m, CFG)
+    assert n > CFG.min_returns and share == 0.0
+    assert check_model(model, mask, see_through, K_D435, CFG, plane_ab, mask) is None
+    rng = np.random.default_rng(5)
+    draw = rng.random(mask.shape)
+    for below, ok in ((CFG.max_below_share - 0.1, True), (CFG.max_below_share + 0.1, False)):
+        d = np.where(mask & (draw < below), bench + 0.4, bench).astype(np.float32)  # floor 40 cm under the plane
+        n, share = seen_through_bench(model, mask, d, K_D435, plane.normal, plane.offset_m, CFG)
+        assert abs(share - below) < 0.05
+        res = check_model(model, mask, d, K_D435, CFG, plane_ab, mask)
+        assert (res is None) == ok, (below, res)
+        if not ok:
+            assert res[0] == "not_on_bench" and "no bench under it" in res[1]
+
+
+def test_rejected_detections_name_their_inputs(view):
+    _, plane, _, _, depth = view
+    true = depth > 0
+    sky = np.zeros_like(true)
+    sky[5:40, 100:1200] = True  # far too wide to be a vessel where it meets the bench
+    frame = np.where(true, depth, bench_depth(plane)).astype(np.float32)
+    kept, rejected, _ = run_consistency(np.stack([sky, true]), np.array([0.9, 0.8]), np.array([1, 1]),
+                                        fitter(plane, frame), frame, K_D435, (plane.normal, plane.offset_m), CFG)
+    assert [d.members for d in kept] == [[1]]
+    assert len(rejected) == 1 and rejected[0]["detections"] == [0] and rejected[0]["stage"] == "precheck"

@@ -93,8 +93,8 @@ def run_consistency(
 
     Returns:
         ``(kept, rejected, notes)``: the detections that pass, in input order of their best member; one dict per
-        dropped detection (``box``, ``score``, ``code``, ``reason``, ``n_mask_pixels``, ``stage``); notes for the
-        result.
+        dropped detection (``box``, ``score``, ``code``, ``reason``, ``n_mask_pixels``, ``stage``, ``detections``:
+        the input indices it was made of); notes for the result.
     """
     masks = np.asarray(masks, dtype=bool)
     n = len(masks)
@@ -102,16 +102,16 @@ def run_consistency(
     notes: list[str] = []
     rejected: list[dict[str, Any]] = []
 
-    def reject(mask: np.ndarray, score: float, why: tuple[str, str], stage: str) -> None:
+    def reject(mask: np.ndarray, score: float, why: tuple[str, str], stage: str, members: list[int]) -> None:
         rejected.append({"box": _box_list(mask), "score": float(score), "code": why[0], "reason": why[1],
-                         "n_mask_pixels": int(mask.sum()), "stage": stage})
+                         "n_mask_pixels": int(mask.sum()), "stage": stage, "detections": members})
 
     dets: list[Detection] = []
     for i in range(n):
         if models is None and cfg.precheck:
             why = precheck_mask(masks[i], depth_m, intrinsics, plane[0], plane[1], occ, cfg)
             if why is not None:
-                reject(masks[i], scores[i], why, "precheck")
+                reject(masks[i], scores[i], why, "precheck", [i])
                 continue
         model = fit(masks[i], occ) if models is None else models[i]
         dets.append(Detection(masks[i].copy(), float(scores[i]), int(labels[i]), model, [i]))
@@ -127,7 +127,7 @@ def run_consistency(
         if why is None:
             kept.append(d)
         else:
-            reject(d.mask, d.score, why, "model")
+            reject(d.mask, d.score, why, "model", d.members)
     if rejected and kept:
         # what was dropped is not an object: it hides nothing, so a kept outline next to it carves again
         objects: np.ndarray = np.asarray(np.any([d.mask for d in kept], axis=0), dtype=bool)

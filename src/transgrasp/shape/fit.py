@@ -188,10 +188,12 @@ def _front_vertex(
     return x_min + (a + b * s_v + c * s_v**2) * direction + s_v * side
 
 
-def bridge_dips(r: np.ndarray, n: int) -> np.ndarray:
+def bridge_dips(r: np.ndarray, n: int, comparable: float = 0.5) -> np.ndarray:
     """The profile with its dips narrower than ``n`` samples filled: each sample is raised to the lower of the
-    highest values within ``n`` samples below and above it. A ramp (the heel, the shoulder, the top closing to
-    zero) stays as it is, since one side of it is lower; a gap between two parts is bridged."""
+    highest values within ``n`` samples below and above it, when those two are comparable (the lower at least
+    ``comparable`` x the higher: a body and its cap, not a body and the few millimetres of an outline's noise
+    above its top). A ramp (the heel, the shoulder, the top closing to zero) stays as it is, since one side of
+    it is lower; a gap between two like parts is bridged."""
     r = np.asarray(r, dtype=np.float64)
     if n < 1 or len(r) < 3:
         return r
@@ -199,7 +201,8 @@ def bridge_dips(r: np.ndarray, n: int) -> np.ndarray:
     for k in range(1, min(n, len(r) - 1) + 1):
         below[k:] = np.maximum(below[k:], r[:-k])
         above[:-k] = np.maximum(above[:-k], r[k:])
-    return np.maximum(r, np.minimum(below, above))
+    lo, hi = np.minimum(below, above), np.maximum(below, above)
+    return np.where(lo >= comparable * hi, np.maximum(r, lo), r)
 
 
 def _sample_rows(n: int, k: int, rng_seed: int = 0) -> np.ndarray:

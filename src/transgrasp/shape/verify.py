@@ -71,6 +71,11 @@ class VerifyConfig:
     """... and at least this share of the valid returns around the footprint must be (else ``not_on_bench``)."""
     min_bench_samples: int = 8
     """The footprint test needs this many valid returns around the foot (fewer: it passes)."""
+    max_below_share: float = 0.5
+    """A ray through the mask that meets the bench plane under the model (within its footprint) meets the bench
+    the model stands or lies on: a return beyond that point sees *through* the bench. When more than this share
+    of those returns lie more than ``bench_tol_m`` beyond the plane, there is no bench under it
+    (``not_on_bench``: a chair or a person past the bench's edge, modelled on the plane extended)."""
     merge_foot_m: float = 0.015
     """Two models whose feet (standing) or axis centres (lying) are closer than this are one object ..."""
     merge_axis_deg: float = 10.0
@@ -294,6 +299,41 @@ def bench_around_foot(
     return int(valid.sum()), float(on_bench.mean())
 
 
+def seen_through_bench(
+    model: RevolutionModel, mask: np.ndarray, depth_m: np.ndarray, intrinsics: CameraIntrinsics,
+    plane_normal: np.ndarray, plane_offset_m: float, cfg: VerifyConfig, max_samples: int = 3000,
+) -> tuple[int, float]:
+    """``(n, share)``: valid returns in the mask whose rays meet the bench plane under the model (within its
+    footprint, the ring ``bench_ring_m`` included), and the share of them lying beyond the plane by more than
+    ``bench_tol_m``. Glass seen through ends on the bench it stands on; a detection of something past the
+    bench's edge sees the floor there."""
+    box = _box(mask)
+    if box is None:
+        return 0, 0.0
+    vv, uu = np.nonzero(mask[box[0]:box[1], box[2]:box[3]] & (depth_m[box[0]:box[1], box[2]:box[3]] > 0))
+    vv, uu = vv + box[0], uu + box[2]
+    step = max(1, len(vv) // max_samples)
+    vv, uu = vv[::step], uu[::step]
+    rays = np.column_stack([(uu - intrinsics.cx) / intrinsics.fx, (vv - intrinsics.cy) / intrinsics.fy,
+                            np.ones(len(uu))])
+    up = np.asarray(plane_normal, np.float64)
+    up = up / np.linalg.norm(up)
+    down = rays @ up
+    hits = down < -1e-9
+    t = -plane_offset_m / np.where(hits, down, -1.0)
+    ground = rays * t[:, None]
+    # distance from the model's axis segment (standing: the foot point; lying: the line along the bench)
+    rel = ground - model.foot
+    along = np.clip(rel @ model.axis, model.heights_m[0], model.heights_m[-1])
+    dist = np.linalg.norm(rel - np.outer(along, model.axis), axis=1)
+    under = hits & (dist <= model.max_radius_m + cfg.bench_ring_m)
+    n = int(under.sum())
+    if n == 0:
+        return 0, 0.0
+    beyond = depth_m[vv[under], uu[under]] > t[under] + cfg.bench_tol_m
+    return n, float(beyond.mean())
+
+
 def check_model(
     model: RevolutionModel | NoModel | None,
     mask: np.ndarray,
@@ -337,6 +377,10 @@ def check_model(
                     return "not_on_bench", (f"{100 * front:.0f}% of the returns in the mask lie more than "
                                             f"{cfg.front_m * 1e3:.0f} mm in front of a vessel standing on the bench")
         if plane is not None:
+            n_under, below = seen_through_bench(model, mask, depth_m, intrinsics, plane[0], plane[1], cfg)
+            if n_under >= cfg.min_returns and below > cfg.max_below_share:
+                return "not_on_bench", (f"{100 * below:.0f}% of {n_under} returns that should end on the bench under "
+                                        "it lie beyond the bench plane: there is no bench under it")
             n, share = bench_around_foot(model, depth_m, intrinsics, plane[0], plane[1], occupied, cfg)
             if n >= cfg.min_bench_samples and share < cfg.min_bench_share:
                 return "not_on_bench", (f"around its foot only {100 * share:.0f}% of {n} returns lie on the bench "

@@ -37,10 +37,6 @@ import numpy as np
 import torch
 from torch import nn
 
-from transgrasp.core.config import to_dict
-from transgrasp.core.errors import InputError, TransGraspError
-from transgrasp.core.interrupt import check_stop
-from transgrasp.core.io import atomic_dir, atomic_write_text, discard_dir, remove_temporaries
 from transgrasp.checkpoint import (
     CONFIG_NAME,
     STATE_NAME,
@@ -53,6 +49,10 @@ from transgrasp.checkpoint import (
     save_state,
     save_weights,
 )
+from transgrasp.core.config import to_dict
+from transgrasp.core.errors import InputError, TransGraspError
+from transgrasp.core.interrupt import check_stop
+from transgrasp.core.io import atomic_dir, atomic_write_text, discard_dir, remove_temporaries
 from transgrasp.training.config import OptimConfig, TrainConfig
 from transgrasp.training.schedule import lr_factor
 
