@@ -279,3 +279,42 @@ def test_rejected_detections_name_their_inputs(view):
                                         fitter(plane, frame), frame, K_D435, (plane.normal, plane.offset_m), CFG)
     assert [d.members for d in kept] == [[1]]
     assert len(rejected) == 1 and rejected[0]["detections"] == [0] and rejected[0]["stage"] == "precheck"
+
+
+def test_the_bench_seen_through_outranks_a_hidden_ring(view):
+    # a vessel in clutter: the ring around its foot is covered by an unreported neighbour (not on the bench
+    # plane), but the returns seen through it end on the bench under it -> kept; with no returns in the mask
+    # the ring decides -> dropped
+    from transgrasp.shape.verify import check_model
+
+    _, plane, _, model, depth = view
+    mask = depth > 0
+    bench = bench_depth(plane)
+    plane_ab = (plane.normal, plane.offset_m)
+    crowded = np.where(mask, bench, bench - 0.05).astype(np.float32)  # all around: something 5 cm nearer
+    assert check_model(model, mask, crowded, K_D435, CFG, plane_ab, mask) is None
+    blind = np.where(mask, 0.0, bench - 0.05).astype(np.float32)
+    res = check_model(model, mask, blind, K_D435, CFG, plane_ab, mask)
+    assert res is not None and res[0] == "not_on_bench" and "foot" in res[1]
+
+
+def test_two_touching_vessels_stay_two(view):
+    up, plane, centre, left, _ = view
+    side = np.cross(up, [0, 0, 1.0])
+    side /= np.linalg.norm(side)
+    right = standing(up, centre + (R + 0.022) * side, [0.0, 0.09], [0.021, 0.021])  # touching in the image
+    d_l, d_r = left.render(K_D435)[0], right.render(K_D435)[0]
+    m_l = (d_l > 0) & ~((d_r > 0) & (d_r < d_l))
+    m_r = (d_r > 0) & ~((d_l > 0) & (d_l < d_r))
+    assert (ndimage_grow(m_l) & m_r).any()  # they touch
+    depth = np.where(m_l, d_l, np.where(m_r, d_r, bench_depth(plane))).astype(np.float32)
+    kept, rejected, notes = run_consistency(np.stack([m_l, m_r]), np.array([0.9, 0.9]), np.array([1, 1]),
+                                            fitter(plane, depth), depth, K_D435, (plane.normal, plane.offset_m), CFG)
+    assert [d.members for d in kept] == [[0], [1]] and rejected == []
+    assert not any("merged" in n for n in notes)
+
+
+def ndimage_grow(mask: np.ndarray) -> np.ndarray:
+    from scipy import ndimage
+
+    return ndimage.binary_dilation(mask, iterations=3)

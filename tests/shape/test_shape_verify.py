@@ -151,7 +151,9 @@ def test_bench_around_the_foot_threshold_either_side(scene):
     rng = np.random.default_rng(1)
     for share, ok in ((CFG.min_bench_share + 0.1, True), (CFG.min_bench_share - 0.1, False)):
         floor = ~mask & (rng.random(mask.shape) > share)  # elsewhere the floor, 40 cm below the bench plane
-        d = np.where(mask, depth, np.where(floor, bench + 0.4, bench)).astype(np.float32)
+        # no returns in the mask (glass the sensor loses): nothing is seen through to the bench under it, so
+        # the ring around the foot decides
+        d = np.where(mask, 0.0, np.where(floor, bench + 0.4, bench)).astype(np.float32)
         res = check_model(model, mask, d, K_D435, CFG, plane_ab, mask)
         assert (res is None) == ok, (share, res)
         if not ok:

@@ -8,7 +8,8 @@ In order, for the masks of one frame (all in the camera frame, the bench plane k
 3. **Merge**: two detections of one object become one. *Duplicates* (masks that mostly overlap and whose
    models coincide) keep the detection ranked higher by detector score x model IoU — no union, which would
    add the other's stray pixels; *fragments* (touching pieces) are replaced by their union when one vessel
-   explains the union at least as well as the pieces. At most ``4 x N`` union fits per frame.
+   explains the union at least as well as the better-explained piece (two neighbouring vessels rarely pass: one
+   solid explains their union worse than either alone). At most ``4 x N`` union fits per frame.
 4. **Verify** each survivor (:func:`transgrasp.shape.verify.check_model`): dropped with its reason.
 5. **Repair**: a kept mask its model explains well (IoU >= ``repair_min_iou``) is replaced by the model's
    silhouette, less the pixels a nearer kept object covers (the mask stays modal; the full silhouette is the
@@ -189,7 +190,7 @@ def _merge(
                 m_union = fit(union, occ)
                 parts = [m.iou if isinstance(m, RevolutionModel) else 0.0 for m in (a.model, b.model)]
                 if not isinstance(m_union, RevolutionModel) or (
-                        not same and m_union.iou < max(cfg.min_iou, min(parts))):
+                        not same and m_union.iou < max(cfg.min_iou, max(parts))):
                     continue
                 if check_model(m_union, union, depth_m, intrinsics, cfg, plane, occ) is not None:
                     continue

@@ -9,12 +9,15 @@ its reason when it fails:
 * ``no_model`` / ``not_a_vessel_shape`` — no standing or lying solid of revolution explains the mask
   (silhouette IoU below ``min_iou``);
 * ``implausible_size`` — radius or height outside the catalogue's range (with a margin);
-* ``not_on_bench`` — the returns in the mask lie mostly in front of the model: something nearer than a
-  vessel standing on the bench fills those pixels (an opaque object in front of the bench, or one that
-  does not stand on it at all).
+* ``not_on_bench`` — the returns in the mask lie mostly in front of the model (something nearer than a
+  vessel standing on the bench fills those pixels); or the returns that should end on the bench *under* it,
+  seen through it, lie beyond the bench plane (a chair or a person past the bench's edge, modelled on the
+  plane extended: the sensor sees the floor there); or, when too little is seen through it, the bench is not
+  seen around its foot.
 
-Fragments — two detections whose models stand at the same place (feet closer than ``merge_foot_m``, axes
-within ``merge_axis_deg``) — are merged into one instance, and the merged mask is modelled again.
+:func:`precheck_mask` runs looser versions of the size and bench tests on the mask alone, before any fit.
+Fragments and duplicates — two detections whose models stand at the same place (feet closer than
+``merge_foot_m``, axes within ``merge_axis_deg``) — are merged by :mod:`transgrasp.shape.consistency`.
 """
 
 from __future__ import annotations
@@ -68,7 +71,9 @@ class VerifyConfig:
     bench_tol_m: float = 0.02
     """... a return there within this of the plane is the bench ..."""
     min_bench_share: float = 0.5
-    """... and at least this share of the valid returns around the footprint must be (else ``not_on_bench``)."""
+    """... and at least this share of the valid returns around the footprint must be (else ``not_on_bench``). This
+    ring test decides only when too few returns are seen through the object to the bench under it (see
+    ``max_below_share``)."""
     min_bench_samples: int = 8
     """The footprint test needs this many valid returns around the foot (fewer: it passes)."""
     max_below_share: float = 0.5
@@ -378,9 +383,13 @@ def check_model(
                                             f"{cfg.front_m * 1e3:.0f} mm in front of a vessel standing on the bench")
         if plane is not None:
             n_under, below = seen_through_bench(model, mask, depth_m, intrinsics, plane[0], plane[1], cfg)
-            if n_under >= cfg.min_returns and below > cfg.max_below_share:
-                return "not_on_bench", (f"{100 * below:.0f}% of {n_under} returns that should end on the bench under "
-                                        "it lie beyond the bench plane: there is no bench under it")
+            if n_under >= cfg.min_returns:
+                # seen through the object itself, the bench under it is the better witness: neighbours the
+                # detector does not report (opaque things, missed vessels) hide the ring around its foot
+                if below > cfg.max_below_share:
+                    return "not_on_bench", (f"{100 * below:.0f}% of {n_under} returns that should end on the bench "
+                                            "under it lie beyond the bench plane: there is no bench under it")
+                return None
             n, share = bench_around_foot(model, depth_m, intrinsics, plane[0], plane[1], occupied, cfg)
             if n >= cfg.min_bench_samples and share < cfg.min_bench_share:
                 return "not_on_bench", (f"around its foot only {100 * share:.0f}% of {n} returns lie on the bench "
