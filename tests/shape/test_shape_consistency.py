@@ -318,3 +318,18 @@ def ndimage_grow(mask: np.ndarray) -> np.ndarray:
     from scipy import ndimage
 
     return ndimage.binary_dilation(mask, iterations=3)
+
+
+def test_grow_on_the_box_equals_a_full_frame_dilation():
+    from scipy import ndimage
+
+    from transgrasp.shape.consistency import _grow
+
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        m = np.zeros((60, 80), bool)
+        v, u = rng.integers(0, 60), rng.integers(0, 80)  # also at the border
+        m[max(v - 5, 0):v + 5, max(u - 7, 0):u + 3] = True
+        m &= rng.random(m.shape) > 0.2
+        np.testing.assert_array_equal(_grow(m, 3), ndimage.binary_dilation(m, iterations=3))
+    assert not _grow(np.zeros((5, 5), bool), 2).any()

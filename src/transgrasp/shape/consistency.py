@@ -134,7 +134,7 @@ def run_consistency(
         objects: np.ndarray = np.asarray(np.any([d.mask for d in kept], axis=0), dtype=bool)
         dropped = occ & ~objects
         for d in kept:
-            if (ndimage.binary_dilation(d.mask, iterations=4) & dropped).any():
+            if (_grow(d.mask, 4) & dropped).any():
                 model = fit(d.mask, objects)
                 if isinstance(model, RevolutionModel) and check_model(
                         model, d.mask, depth_m, intrinsics, cfg, plane, objects) is None:
@@ -150,6 +150,19 @@ def run_consistency(
     return kept, rejected, notes
 
 
+def _grow(mask: np.ndarray, px: int) -> np.ndarray:
+    """``mask`` dilated by ``px`` pixels, computed on its bounding box (a full-frame dilation at 1280x720 costs
+    ~3 ms a call, a tenth of the stage's budget per detection)."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    out = np.zeros_like(mask, dtype=bool)
+    if len(rows) == 0:
+        return out
+    v0, v1 = max(rows[0] - px, 0), min(rows[-1] + px + 1, mask.shape[0])
+    u0, u1 = max(cols[0] - px, 0), min(cols[-1] + px + 1, mask.shape[1])
+    out[v0:v1, u0:u1] = ndimage.binary_dilation(mask[v0:v1, u0:u1], iterations=px)
+    return out
+
+
 def _overlap(a: np.ndarray, b: np.ndarray) -> float:
     """Shared pixels over the smaller mask's."""
     small = min(int(a.sum()), int(b.sum()))
@@ -162,7 +175,7 @@ def _merge(
 ) -> int:
     """Merge duplicates and fragments in place (see the module docstring); returns how many were merged away."""
     before = len(dets)
-    grown = [ndimage.binary_dilation(d.mask, iterations=3) for d in dets]
+    grown = [_grow(d.mask, 3) for d in dets]
     budget = 4 * before  # union fits at most (a frame full of touching false detections stays cheap)
     changed = True
     while changed:
@@ -196,7 +209,7 @@ def _merge(
                     continue
                 lead = a if a.score >= b.score else b
                 dets[i] = Detection(union, max(a.score, b.score), lead.label, m_union, a.members + b.members)
-                grown[i] = ndimage.binary_dilation(union, iterations=3)
+                grown[i] = _grow(union, 3)
                 del dets[j], grown[j]
                 changed = True
                 break
