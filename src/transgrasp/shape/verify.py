@@ -144,21 +144,44 @@ def _box(mask: np.ndarray) -> tuple[int, int, int, int] | None:
     return int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
 
 
-def _extent(
+@dataclass(frozen=True)
+class _PlaneRays:
+    """Pixels, their rays (z = 1) and where each meets the bench plane (``t``: planar depth, inf where it never
+    comes down to it)."""
+
+    vv: np.ndarray
+    uu: np.ndarray
+    rays: np.ndarray
+    up: np.ndarray
+    hits: np.ndarray
+    t: np.ndarray
+
+
+def _plane_rays(
     vv: np.ndarray, uu: np.ndarray, intrinsics: CameraIntrinsics, plane_normal: np.ndarray, plane_offset_m: float,
-    max_samples: int,
-) -> MaskExtent | None:
-    step = max(1, len(vv) // max_samples)
-    vv, uu = vv[::step], uu[::step]
+    max_samples: int | None = None,
+) -> _PlaneRays:
+    if max_samples is not None:
+        step = max(1, len(vv) // max_samples)
+        vv, uu = vv[::step], uu[::step]
     rays = np.column_stack([(uu - intrinsics.cx) / intrinsics.fx, (vv - intrinsics.cy) / intrinsics.fy,
                             np.ones(len(uu))])
     up = np.asarray(plane_normal, np.float64)
     up = up / np.linalg.norm(up)
     down = rays @ up
     hits = down < -1e-9  # the ray comes down to the plane in front of the camera
+    t = np.where(hits, -plane_offset_m / np.where(hits, down, -1.0), np.inf)
+    return _PlaneRays(vv, uu, rays, up, hits, t)
+
+
+def _extent(
+    vv: np.ndarray, uu: np.ndarray, intrinsics: CameraIntrinsics, plane_normal: np.ndarray, plane_offset_m: float,
+    max_samples: int,
+) -> MaskExtent | None:
+    pr = _plane_rays(vv, uu, intrinsics, plane_normal, plane_offset_m, max_samples)
+    rays, up, hits, t = pr.rays, pr.up, pr.hits, pr.t
     if not hits.any():
         return None
-    t = np.where(hits, -plane_offset_m / np.where(hits, down, -1.0), np.inf)
     foot = t.min() * rays[int(np.argmin(t))]
     # the horizontal direction from the camera's foot on the bench to the object's foot; the plane through the
     # foot with that normal faces the camera
@@ -195,8 +218,10 @@ def precheck_mask(
 ) -> tuple[str, str] | None:
     """``(code, reason)`` when the mask alone shows that no vessel on the bench made it, else None.
 
-    A few milliseconds instead of a model fit; each test is looser than the model's own (by
-    ``cfg.precheck_slack``), so it drops only what :func:`check_model` would drop as well:
+    A few milliseconds instead of a model fit. The size test is looser than the model's (by
+    ``cfg.precheck_slack``); the bench test drops only when almost nothing around where the mask meets the bench
+    is bench (``precheck_bench_share``). On Tracebot 001 it drops 55 of the detector's 110 false detections and
+    none of the 26 true ones; on held-out synthetic clutter 1 of 170 true masks (which the model checks drop too):
 
     * ``not_on_bench``: no ray through the mask comes down to the bench (a window, a lamp); or the bench is not
       seen around where the mask meets it (the sensor sees the floor beyond the bench's edge there);
@@ -233,14 +258,9 @@ def precheck_mask(
     if occupied is not None:
         ring &= ~occupied[v0:v1, u0:u1]
     rv, ru = np.nonzero(ring)
-    rv, ru = rv + v0, ru + u0
-    rays = np.column_stack([(ru - intrinsics.cx) / intrinsics.fx, (rv - intrinsics.cy) / intrinsics.fy,
-                            np.ones(len(ru))])
-    down = rays @ up
-    hits = down < -1e-9
-    rays, rv, ru, down = rays[hits], rv[hits], ru[hits], down[hits]
-    t = -plane_offset_m / down
-    ground = rays * t[:, None]
+    pr = _plane_rays(rv + v0, ru + u0, intrinsics, up, plane_offset_m)
+    rv, ru, t = pr.vv[pr.hits], pr.uu[pr.hits], pr.t[pr.hits]
+    ground = pr.rays[pr.hits] * t[:, None]
     centre = ext.foot + 0.5 * ext.width_m * _facing(ext.foot, up, plane_offset_m)
     reach = 0.5 * ext.width_m + 2 * cfg.bench_ring_m
     close = np.linalg.norm(ground - centre, axis=1) <= reach
@@ -316,17 +336,9 @@ def seen_through_bench(
     if box is None:
         return 0, 0.0
     vv, uu = np.nonzero(mask[box[0]:box[1], box[2]:box[3]] & (depth_m[box[0]:box[1], box[2]:box[3]] > 0))
-    vv, uu = vv + box[0], uu + box[2]
-    step = max(1, len(vv) // max_samples)
-    vv, uu = vv[::step], uu[::step]
-    rays = np.column_stack([(uu - intrinsics.cx) / intrinsics.fx, (vv - intrinsics.cy) / intrinsics.fy,
-                            np.ones(len(uu))])
-    up = np.asarray(plane_normal, np.float64)
-    up = up / np.linalg.norm(up)
-    down = rays @ up
-    hits = down < -1e-9
-    t = -plane_offset_m / np.where(hits, down, -1.0)
-    ground = rays * t[:, None]
+    pr = _plane_rays(vv + box[0], uu + box[2], intrinsics, plane_normal, plane_offset_m, max_samples)
+    vv, uu, hits, t = pr.vv, pr.uu, pr.hits, pr.t
+    ground = pr.rays * np.where(hits, t, 0.0)[:, None]
     # distance from the model's axis segment (standing: the foot point; lying: the line along the bench)
     rel = ground - model.foot
     along = np.clip(rel @ model.axis, model.heights_m[0], model.heights_m[-1])
