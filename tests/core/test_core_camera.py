@@ -8,6 +8,24 @@ from scipy.io import savemat
 from transgrasp.core import CameraIntrinsics, InputError
 
 
+def test_convention_cropped_intrinsics_keep_every_ray():
+    intr = CameraIntrinsics(615.0, 616.0, 319.5, 239.5, 640, 480)
+    crop = intr.cropped(100, 50, 200, 120)
+    assert (crop.fx, crop.fy, crop.cx, crop.cy, crop.width, crop.height) == (615.0, 616.0, 219.5, 189.5, 200, 120)
+    # pixel (u, v) of the crop is pixel (u + 100, v + 50) of the image: the same ray direction
+    u, v = 17.0, 33.0
+    ray_crop = ((u - crop.cx) / crop.fx, (v - crop.cy) / crop.fy)
+    assert ray_crop == ((u + 100 - intr.cx) / intr.fx, (v + 50 - intr.cy) / intr.fy)
+    assert intr.cropped(0, 0, 640, 480) == intr
+
+
+@pytest.mark.parametrize(("window", "msg"), [((0, 0, 0, 10), "positive size"), ((-1, 0, 10, 10), "leaves"),
+                                             ((600, 0, 41, 10), "leaves"), ((0, 470, 10, 11), "leaves")])
+def test_cropped_intrinsics_rejections(window, msg):
+    with pytest.raises(InputError, match=msg):
+        CameraIntrinsics(615.0, 616.0, 319.5, 239.5, 640, 480).cropped(*window)
+
+
 def test_K_round_trip():
     intr = CameraIntrinsics(615.0, 616.0, 319.5, 239.5, 640, 480)
     assert CameraIntrinsics.from_K(intr.K, 640, 480) == intr

@@ -101,6 +101,28 @@ class CameraIntrinsics:
             height=int(height),
         )
 
+    def cropped(self, x0: int, y0: int, width: int, height: int) -> CameraIntrinsics:
+        """Intrinsics of the window ``image[y0 : y0 + height, x0 : x0 + width]`` of this image.
+
+        A crop moves the pixel grid, not the camera: the focal lengths stay and the principal
+        point shifts by the window's origin (``cx - x0``, ``cy - y0``), so a pixel's ray is the
+        same in both images.
+
+        >>> CameraIntrinsics(100.0, 100.0, 32.0, 24.0, 64, 48).cropped(10, 4, 20, 16).K[:2, 2].tolist()
+        [22.0, 20.0]
+        """
+        x0, y0, width, height = int(x0), int(y0), int(width), int(height)
+        if width <= 0 or height <= 0:
+            raise InputError(f"cannot crop intrinsics to {width}x{height}; give a positive size")
+        if x0 < 0 or y0 < 0 or x0 + width > self.width or y0 + height > self.height:
+            raise InputError(
+                f"crop {width}x{height} at ({x0}, {y0}) leaves the {self.width}x{self.height} image; "
+                "clip the window to the image first"
+            )
+        return CameraIntrinsics(
+            fx=self.fx, fy=self.fy, cx=self.cx - x0, cy=self.cy - y0, width=width, height=height
+        )
+
     @classmethod
     def from_K(cls, K: np.ndarray, width: int, height: int) -> CameraIntrinsics:
         """From a 3x3 camera matrix (skew must be 0)."""

@@ -13,6 +13,15 @@ Real drivers emit NaN or inf for "no return". A frame never carries them: the
 ``nonfinite`` policy says what happens on entry — ``"raise"`` (the default:
 an error that names the count and the fix) or ``"zero"`` (each NaN/inf becomes
 0 = missing, and the count is kept in ``RGBDFrame.n_nonfinite_zeroed``).
+
+Checked once, at the door
+-------------------------
+The full depth check (:func:`validate_depth_m`: rank, dtype, sign, NaN policy, the
+median that catches millimetres) runs once, when the frame is built. Later stages
+pass what they produce on as a frame, not a bare array: :meth:`RGBDFrame.with_depth`
+(a completed depth: shape, float dtype, finite, >= 0 — no copy of float32, no median)
+and :meth:`RGBDFrame.cropped` (a window, intrinsics shifted). Functions that take a
+frame (``geometry.backproject``, ``geometry.normals_from_depth``) trust its depth.
 """
 
 from __future__ import annotations
@@ -116,8 +125,67 @@ class RGBDFrame:
     def __post_init__(self) -> None:
         if self.nonfinite not in ("raise", "zero"):
             raise InputError(f"nonfinite policy must be 'raise' or 'zero', got {self.nonfinite!r}")
-        rgb = validate_rgb(self.rgb)
         depth, n_bad = validate_depth_m(self.depth_m, nonfinite=self.nonfinite)
+        self._check_rest(depth, n_bad)
+
+    @classmethod
+    def from_checked_depth(
+        cls,
+        rgb: np.ndarray,
+        depth_m: np.ndarray,
+        intrinsics: CameraIntrinsics,
+        T_base_cam: RigidTransform | None = None,
+        nonfinite: NonFinitePolicy = "raise",
+        n_nonfinite_zeroed: int = 0,
+    ) -> RGBDFrame:
+        """A frame around a depth that has already been through :func:`validate_depth_m` (a reader's output,
+        another frame's depth); everything else is checked as in the constructor."""
+        frame = object.__new__(cls)
+        for name, value in (("rgb", rgb), ("depth_m", depth_m), ("intrinsics", intrinsics),
+                            ("T_base_cam", T_base_cam), ("nonfinite", nonfinite)):
+            object.__setattr__(frame, name, value)
+        frame._check_rest(np.asarray(depth_m, dtype=np.float32), n_nonfinite_zeroed)
+        return frame
+
+    def with_depth(self, depth_m: np.ndarray, name: str = "depth_m") -> RGBDFrame:
+        """This frame with the depth a stage produced (a completion, a masked copy).
+
+        Only what a stage can get wrong is checked: the frame's (H, W), a float dtype, finite and >= 0.
+        The unit check of the door (the median) is not repeated: a stage's output is in the metres it was given.
+
+        Raises:
+            InputError: wrong shape, integer dtype, NaN/inf or negative values.
+        """
+        depth = np.asarray(depth_m)
+        if depth.shape != self.shape:
+            raise InputError(f"{name} is {depth.shape} but the frame is {self.shape}")
+        if not np.issubdtype(depth.dtype, np.floating):
+            raise InputError(f"{name} must be float metres, got {depth.dtype}")
+        depth = depth.astype(np.float32, copy=False)
+        if not np.isfinite(depth).all():
+            raise InputError(f"{name} has {int((~np.isfinite(depth)).sum())} NaN/inf pixels; mark missing depth with 0")
+        if (depth < 0).any():
+            raise InputError(f"{name} has {int((depth < 0).sum())} negative values; depth must be >= 0 (0 = missing)")
+        return RGBDFrame.from_checked_depth(
+            self.rgb, depth, self.intrinsics, self.T_base_cam, self.nonfinite, self.n_nonfinite_zeroed
+        )
+
+    def cropped(self, x0: int, y0: int, width: int, height: int) -> RGBDFrame:
+        """The window ``[y0 : y0 + height, x0 : x0 + width]`` with :meth:`CameraIntrinsics.cropped` intrinsics.
+
+        Back-projecting the window gives the same camera-frame points as the whole frame (the crop moves the
+        pixel grid, not the camera), so ``T_base_cam`` is kept.
+        """
+        intr = self.intrinsics.cropped(x0, y0, width, height)
+        x0, y0 = int(x0), int(y0)
+        win = np.s_[y0 : y0 + intr.height, x0 : x0 + intr.width]
+        return RGBDFrame.from_checked_depth(
+            self.rgb[win], self.depth_m[win], intr, self.T_base_cam, self.nonfinite, self.n_nonfinite_zeroed
+        )
+
+    def _check_rest(self, depth: np.ndarray, n_bad: int) -> None:
+        """Every check but the depth's own: rgb, sizes, intrinsics, pose; then stores the checked arrays."""
+        rgb = validate_rgb(self.rgb)
         if rgb.shape[:2] != depth.shape:
             raise InputError(
                 f"rgb is {rgb.shape[1]}x{rgb.shape[0]} but depth is {depth.shape[1]}x{depth.shape[0]}; "
