@@ -83,3 +83,32 @@ def test_bad_geometry_input():
         knn_normals(np.array([[0, 0, np.nan]] * 20))
     with pytest.raises(InputError, match="at least k"):
         knn_normals(np.zeros((5, 3)), k=16)
+
+
+def test_a_checked_frame_backprojects_without_a_second_check(monkeypatch, rng):
+    from transgrasp.core import RGBDFrame
+    from transgrasp.geometry import projection
+
+    d = rng.uniform(0.3, 1.2, size=(24, 32)).astype(np.float32)
+    expected, expected_normals = backproject(d, K), normals_from_depth(d, K)
+    frame = RGBDFrame(np.zeros((24, 32, 3), np.uint8), d, K)
+    monkeypatch.setattr(projection, "validate_depth_m", lambda *a, **k: pytest.fail("depth checked twice"))
+    np.testing.assert_array_equal(backproject(frame), expected)
+    np.testing.assert_array_equal(normals_from_depth(frame), expected_normals)
+    # a window of the frame gives the same camera-frame points as the whole image
+    m = np.zeros((24, 32), bool)
+    m[5:9, 10:20] = True
+    np.testing.assert_array_equal(backproject(frame.cropped(8, 3, 14, 8), mask=m[3:11, 8:22]),
+                                  backproject(frame, mask=m))
+
+
+def test_backproject_of_a_frame_refuses_other_intrinsics_and_a_bare_array_needs_them():
+    from transgrasp.core import RGBDFrame
+
+    frame = RGBDFrame(np.zeros((24, 32, 3), np.uint8), np.full((24, 32), 0.5, np.float32), K)
+    with pytest.raises(InputError, match="carries its own intrinsics"):
+        backproject(frame, CameraIntrinsics(fx=400.0, fy=400.0, cx=15.5, cy=11.5, width=32, height=24))
+    with pytest.raises(InputError, match="needs its intrinsics"):
+        backproject(frame.depth_m)
+    with pytest.raises(InputError, match="looks like millimetres"):
+        backproject(np.full((24, 32), 500.0, np.float32), K)  # a raw array is still checked

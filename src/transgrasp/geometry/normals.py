@@ -4,8 +4,20 @@ Convention
 ----------
 Normals are unit vectors in the camera frame (OpenCV: x right, y down, z forward),
 oriented *toward the camera*: ``n · p < 0`` for a surface point ``p``. A
-fronto-parallel plane therefore has normal ``(0, 0, -1)``. Undefined normals
-(missing depth, isolated pixels, depth jumps on both sides) are NaN.
+fronto-parallel plane therefore has normal ``(0, 0, -1)``.
+
+Image-space normals (:func:`normals_from_depth`, and the loss's
+:func:`transgrasp.depth.losses.normals_from_depth_t`, which follows the same rule):
+
+* ``n = dP/dv × dP/du`` normalised, with ``P`` the back-projected points. For positive
+  depth this cross product always faces the camera, so no flip is needed.
+* Along each image axis the derivative uses the pixel's two 4-neighbours. A neighbour
+  counts when it has depth (> 0), lies inside the image and is within
+  :data:`MAX_DEPTH_JUMP_M` of the pixel in depth (farther is across an occlusion edge).
+  Both count: central difference ``(P[+1] - P[-1]) / 2``; one counts: the one-sided
+  difference toward it; neither: the normal is *undefined*.
+* Undefined (also missing depth itself, and a zero-length cross product) is NaN in
+  numpy and ``valid = False`` in torch — never a normal straddling a depth jump.
 """
 
 from __future__ import annotations
@@ -15,9 +27,14 @@ from scipy.spatial import cKDTree
 
 from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.errors import InputError
+from transgrasp.core.frame import RGBDFrame
 from transgrasp.geometry.projection import backproject
 
-__all__ = ["knn_normals", "normals_from_depth", "orient_toward"]
+__all__ = ["MAX_DEPTH_JUMP_M", "knn_normals", "normals_from_depth", "orient_toward"]
+
+#: A 4-neighbour farther than this in depth is across an occlusion edge: a glass wall is a few mm, and the bench
+#: or the wall behind an object at 0.5 m lies centimetres beyond it.
+MAX_DEPTH_JUMP_M = 0.02
 
 
 def orient_toward(normals: np.ndarray, points: np.ndarray, viewpoint: np.ndarray) -> np.ndarray:
@@ -44,16 +61,21 @@ def _pick_difference(fwd: np.ndarray, bwd: np.ndarray, max_jump_m: float) -> np.
     return out
 
 
-def normals_from_depth(depth_m: np.ndarray, intrinsics: CameraIntrinsics, max_depth_jump_m: float = 0.02) -> np.ndarray:
+def normals_from_depth(
+    depth_m: np.ndarray | RGBDFrame,
+    intrinsics: CameraIntrinsics | None = None,
+    max_depth_jump_m: float = MAX_DEPTH_JUMP_M,
+) -> np.ndarray:
     """Per-pixel normals from a depth image by differences of back-projected points.
 
     Central differences where both neighbours are valid and within
     ``max_depth_jump_m`` in depth, one-sided differences at depth edges (so a
-    normal never straddles an occlusion boundary), NaN where neither side works.
+    normal never straddles an occlusion boundary), NaN where neither side works
+    (the module's Convention block).
 
     Args:
-        depth_m: (H, W) float32 metres, 0 = missing.
-        intrinsics: intrinsics of the depth image.
+        depth_m: (H, W) float32 metres, 0 = missing; or an RGBDFrame (its checked depth is trusted).
+        intrinsics: intrinsics of the depth image; omitted for a frame.
         max_depth_jump_m: a neighbour farther than this in depth is across an edge.
 
     Returns:

@@ -21,9 +21,9 @@ import numpy as np
 
 from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.errors import InputError
-from transgrasp.core.frame import validate_depth_m
+from transgrasp.core.frame import RGBDFrame, validate_depth_m
 
-__all__ = ["backproject", "check_mask", "pixel_grid", "project"]
+__all__ = ["backproject", "check_mask", "checked_depth", "pixel_grid", "project"]
 
 
 def pixel_grid(height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
@@ -45,16 +45,17 @@ def check_mask(mask: np.ndarray | None, shape: tuple[int, int], name: str = "mas
 
 
 def backproject(
-    depth_m: np.ndarray,
-    intrinsics: CameraIntrinsics,
+    depth_m: np.ndarray | RGBDFrame,
+    intrinsics: CameraIntrinsics | None = None,
     mask: np.ndarray | None = None,
     organized: bool = False,
 ) -> np.ndarray:
     """Depth image -> camera-frame points.
 
     Args:
-        depth_m: (H, W) float32 metres, 0 = missing.
-        intrinsics: the depth image's intrinsics (same size).
+        depth_m: (H, W) float32 metres, 0 = missing; or an :class:`~transgrasp.core.frame.RGBDFrame`,
+            whose depth was checked when it was built and is trusted here (no second check).
+        intrinsics: the depth image's intrinsics (same size); omitted for a frame, which carries its own.
         mask: optional (H, W) bool; only these pixels are returned (flat) or kept (organised).
         organized: ``True`` returns an (H, W, 3) float32 array with NaN where depth is
             missing or outside ``mask``; ``False`` returns (N, 3) float32 of the valid pixels
@@ -65,7 +66,7 @@ def backproject(
             intrinsics, a non-bool mask, or a mask that selects no valid depth
             (flat output only: an empty object cloud is a user-visible problem).
     """
-    depth, _ = validate_depth_m(depth_m)
+    depth, intrinsics = checked_depth(depth_m, intrinsics)
     if depth.shape != intrinsics.shape:
         raise InputError(
             f"depth is {depth.shape[1]}x{depth.shape[0]} but intrinsics are for "
@@ -94,6 +95,25 @@ def backproject(
     x = (us - intrinsics.cx) * z / intrinsics.fx
     y = (vs - intrinsics.cy) * z / intrinsics.fy
     return np.stack([x, y, z], axis=-1).astype(np.float32)
+
+
+def checked_depth(
+    depth_m: np.ndarray | RGBDFrame, intrinsics: CameraIntrinsics | None
+) -> tuple[np.ndarray, CameraIntrinsics]:
+    """``(depth float32 (H, W), intrinsics)``: a frame's own (trusted), or a raw array through :func:`validate_depth_m`.
+
+    Raises:
+        InputError: a frame with other intrinsics, a raw array without intrinsics, or bad raw depth.
+    """
+    if isinstance(depth_m, RGBDFrame):
+        if intrinsics is not None and intrinsics != depth_m.intrinsics:
+            raise InputError("a frame carries its own intrinsics; pass frame.with_depth(...) or frame.cropped(...) "
+                             "instead of other intrinsics")
+        return depth_m.depth_m, depth_m.intrinsics
+    if intrinsics is None:
+        raise InputError("a bare depth array needs its intrinsics (or pass an RGBDFrame)")
+    depth, _ = validate_depth_m(depth_m)
+    return depth, intrinsics
 
 
 def project(points_cam: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
