@@ -134,7 +134,8 @@ def load_frame(
     intr, more = load_intrinsics_for(intr_path, rgb.shape[1], rgb.shape[0])
     notes += more
     T = load_transform(T_base_cam_path) if T_base_cam_path is not None else None
-    frame = RGBDFrame(rgb, depth, intr, T_base_cam=T, nonfinite="zero" if nan_as_missing else "raise")
+    # read_depth checked the depth (naming the file); the frame checks the rest
+    frame = RGBDFrame.from_checked_depth(rgb, depth, intr, T, nonfinite="zero" if nan_as_missing else "raise")
     return frame, notes
 
 

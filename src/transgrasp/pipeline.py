@@ -32,7 +32,7 @@ import numpy as np
 from scipy import ndimage
 
 from transgrasp.core.errors import InputError
-from transgrasp.core.frame import RGBDFrame
+from transgrasp.core.frame import RGBDFrame, validate_depth_m
 from transgrasp.core.grasp import Grasp, GraspGroup
 from transgrasp.core.instances import Instances
 from transgrasp.execution.config import ExecutionConfig
@@ -399,6 +399,7 @@ class Pipeline:
             depth = np.asarray(given, dtype=np.float32)
             if depth.shape != frame.shape:
                 raise InputError(f"given depth is {depth.shape} but the frame is {frame.shape}")
+            depth, _ = validate_depth_m(depth, name="given depth_m")  # a second input: checked where it enters
         elif self.config.depth == "model" and len(inst) and all(isinstance(o.model, RevolutionModel) for o in objects):
             depth = raw  # every mask is explained by its model (below): there is nothing left to fill
         else:
@@ -409,7 +410,7 @@ class Pipeline:
             if mode == "classical":
                 from transgrasp.depth.classical import ClassicalCompleter
 
-                depth = ClassicalCompleter()(frame.rgb, raw, masks=masks)
+                depth = ClassicalCompleter().fill(frame, masks=masks)
             else:
                 result = self.completer.complete(frame.rgb, raw, edge_map=inst.edge_map, masks=masks)
                 notes.extend(result.notes)
@@ -442,9 +443,10 @@ class Pipeline:
         return depth, source
 
     def _object_cloud(
-        self, depth: np.ndarray, frame: RGBDFrame, mask: np.ndarray, table: TablePlane | None = None
+        self, completed: RGBDFrame, mask: np.ndarray, table: TablePlane | None = None
     ) -> tuple[PointCloud | None, str | None]:
-        """The object's points and normals from the pixels of its (eroded) mask.
+        """The object's points and normals from the pixels of its (eroded) mask in the ``completed`` frame
+        (the input frame with the completed depth: :meth:`RGBDFrame.with_depth`).
 
         Pixels that cannot be the object are dropped first: points below the table plane, and
         depths separated from the mask's largest depth group by more than ``depth_gap_m``
@@ -453,7 +455,6 @@ class Pipeline:
         Image-space normals come from the kept pixels only (their neighbours outside the mask or
         dropped are treated as missing, so one-sided differences are used at the border).
         """
-        from transgrasp.core.camera import CameraIntrinsics
         from transgrasp.core.io import cv2
 
         cfg = self.config
@@ -461,13 +462,12 @@ class Pipeline:
             return None, "the mask is empty"
         # everything below runs on the mask's bounding box (plus a margin) with the intrinsics shifted to
         # the crop: the same numbers as on the whole frame, at a fraction of the cost
-        H, W = depth.shape
+        H, W = completed.shape
         rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
         y0, y1 = max(rows[0] - 3, 0), min(rows[-1] + 4, H)
         x0, x1 = max(cols[0] - 3, 0), min(cols[-1] + 4, W)
-        K = frame.intrinsics
-        K_crop = CameraIntrinsics(K.fx, K.fy, K.cx - x0, K.cy - y0, x1 - x0, y1 - y0)
-        crop = depth[y0:y1, x0:x1]
+        window = completed.cropped(x0, y0, x1 - x0, y1 - y0)
+        crop = window.depth_m
         m = mask[y0:y1, x0:x1]
         if cfg.mask_erosion_px > 0:
             k = 2 * cfg.mask_erosion_px + 1
@@ -476,7 +476,7 @@ class Pipeline:
                 m = eroded
         valid = m & (crop > 0)
         if table is not None and cfg.below_table_m > 0 and valid.any():
-            keep = table.height_of(backproject(crop, K_crop, mask=valid)) >= -cfg.below_table_m
+            keep = table.height_of(backproject(window, mask=valid)) >= -cfg.below_table_m
             valid[valid] = keep
         if cfg.depth_gap_m > 0 and valid.any():
             valid[valid] = largest_depth_group(crop[valid], cfg.depth_gap_m)
@@ -486,13 +486,13 @@ class Pipeline:
                 "the depth there is missing — a grasp cannot be checked"
             )
         if cfg.normals == "knn":
-            return PointCloud(backproject(crop, K_crop, mask=valid), None, "cam").with_knn_normals(k=16), None
+            return PointCloud(backproject(window, mask=valid), None, "cam").with_knn_normals(k=16), None
         # the depth outside the kept pixels is zeroed so no normal straddles a dropped pixel
-        normals = normals_from_depth(np.where(valid, crop, 0).astype(np.float32), K_crop)
+        normals = normals_from_depth(window.with_depth(np.where(valid, crop, 0).astype(np.float32)))
         sel = valid & np.isfinite(normals).all(axis=-1)
         if sel.sum() < cfg.min_object_points:
             return None, f"only {int(sel.sum())} pixels inside the mask have a defined surface normal"
-        pts = backproject(crop, K_crop, mask=sel)
+        pts = backproject(window, mask=sel)
         return PointCloud(pts, normals[sel].astype(np.float64), "cam"), None
 
     def _fit_models(
@@ -612,9 +612,7 @@ class Pipeline:
                 background = (frame.depth_m > 0) & ~inst.masks.any(axis=0)
                 if table is None and background.sum() >= 200:
                     try:
-                        table = self._fit_table(
-                            backproject(frame.depth_m, frame.intrinsics, mask=background), frame, notes
-                        )
+                        table = self._fit_table(backproject(frame, mask=background), frame, notes)
                     except InputError as exc:
                         notes.append(f"no table plane fitted ({exc}); table collisions not checked")
                 elif table is None:
@@ -629,7 +627,8 @@ class Pipeline:
         if not reasons:
             with timer.stage("geometry"):
                 rng = np.random.default_rng(cfg.seed)
-                scene_points = backproject(depth, frame.intrinsics)
+                completed = frame.with_depth(depth, name="completed depth")
+                scene_points = backproject(completed)
                 if len(scene_points) > cfg.max_scene_points:
                     scene_points = scene_points[rng.choice(len(scene_points), cfg.max_scene_points, replace=False)]
                 up = table.normal if table is not None else None
@@ -642,7 +641,7 @@ class Pipeline:
                         obj.geometry = obj.model.to_geometry()
                         extra.append(pts)
                         continue
-                    cloud, why = self._object_cloud(depth, frame, inst.masks[obj.index], table)
+                    cloud, why = self._object_cloud(completed, inst.masks[obj.index], table)
                     if cloud is None:
                         obj.skipped = why
                         continue

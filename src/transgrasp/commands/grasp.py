@@ -111,7 +111,9 @@ def run(args: argparse.Namespace) -> int:
         if args.T_base_cam:
             from transgrasp.core.frame import RGBDFrame
 
-            frame = RGBDFrame(frame.rgb, frame.depth_m, frame.intrinsics, T_base_cam=load_transform(args.T_base_cam))
+            frame = RGBDFrame.from_checked_depth(
+                frame.rgb, frame.depth_m, frame.intrinsics, load_transform(args.T_base_cam)
+            )
     else:
         missing = [n for n in ("rgb", "depth", "intrinsics") if getattr(args, n) is None]
         if missing:

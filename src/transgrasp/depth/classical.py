@@ -24,8 +24,9 @@ from typing import Literal
 import numpy as np
 
 from transgrasp.core.errors import InputError
+from transgrasp.core.frame import RGBDFrame
 from transgrasp.core.io import cv2
-from transgrasp.depth.inference import check_completion_inputs, union_mask
+from transgrasp.depth.inference import check_completion_inputs, require_measured_depth, union_mask
 
 __all__ = ["ClassicalCompleter", "fill_region", "inpaint_fill", "ipbasic_fill"]
 
@@ -135,3 +136,9 @@ class ClassicalCompleter:
         """Completed depth (H, W) float32 metres; ``edge_map`` is accepted and not used."""
         _, depth, _ = check_completion_inputs(rgb, depth_m, edge_map)
         return fill_region(depth, union_mask(masks, depth.shape), self.method, self.drop_inside_masks)
+
+    def fill(self, frame: RGBDFrame, masks: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`__call__` on an :class:`~transgrasp.core.frame.RGBDFrame`, whose depth was checked when the
+        frame was built and is trusted here; ``masks`` (N, H, W) or (H, W) bool as for :meth:`__call__`."""
+        require_measured_depth(frame.depth_m)
+        return fill_region(frame.depth_m, union_mask(masks, frame.shape), self.method, self.drop_inside_masks)

@@ -41,6 +41,7 @@ __all__ = [
     "check_completion_inputs",
     "completed_point_cloud",
     "merge_with_measured",
+    "require_measured_depth",
     "union_mask",
 ]
 
@@ -88,6 +89,15 @@ def union_mask(masks: np.ndarray | None, shape: tuple[int, int], name: str = "ma
     return np.asarray(m.any(axis=0)) if m.shape[0] else np.zeros(shape, dtype=bool)
 
 
+def require_measured_depth(depth_m: np.ndarray) -> None:
+    """Raise unless ``depth_m`` has a measured pixel: completion fills around what the sensor saw."""
+    if not np.any(depth_m > 0):
+        raise InputError(
+            "depth_m has no valid pixel (all 0 = missing): completion needs measured depth around the objects; "
+            "check that the depth stream is on and registered to colour"
+        )
+
+
 def check_completion_inputs(
     rgb: np.ndarray, depth_m: np.ndarray, edge_map: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -104,11 +114,7 @@ def check_completion_inputs(
             f"rgb is {rgb.shape[1]}x{rgb.shape[0]} but depth_m is {depth.shape[1]}x{depth.shape[0]}; "
             "register/resize the depth to the colour image first"
         )
-    if not np.any(depth > 0):
-        raise InputError(
-            "depth_m has no valid pixel (all 0 = missing): completion needs measured depth around the objects; "
-            "check that the depth stream is on and registered to colour"
-        )
+    require_measured_depth(depth)
     edge = None
     if edge_map is not None:
         edge = np.asarray(edge_map, dtype=np.float32)

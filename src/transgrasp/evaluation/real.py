@@ -208,7 +208,7 @@ def depth_scores(
     rows, cols = np.flatnonzero(region.any(axis=1)), np.flatnonzero(region.any(axis=0))
     y0, y1 = max(rows[0] - 2, 0), min(rows[-1] + 3, gt.shape[0])
     x0, x1 = max(cols[0] - 2, 0), min(cols[-1] + 3, gt.shape[1])
-    K = CameraIntrinsics(intrinsics.fx, intrinsics.fy, intrinsics.cx - x0, intrinsics.cy - y0, x1 - x0, y1 - y0)
+    K = intrinsics.cropped(x0, y0, x1 - x0, y1 - y0)
     crop = np.where(np.isfinite(pred), pred, 0)[y0:y1, x0:x1]
     ne = normal_errors_from_depth(crop, gt[y0:y1, x0:x1], K, valid[y0:y1, x0:x1])
     if ne["n_pixels"] > 0:
