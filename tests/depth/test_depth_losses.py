@@ -53,8 +53,8 @@ def test_convention_fronto_parallel_plane_normal_points_at_camera():
     depth = torch.full((1, 1, 12, 16), 0.6)
     n, valid = normals_from_depth_t(depth, _K())
     inner = valid[0, 0]
-    assert inner.sum() == 10 * 14  # the border has no central difference
-    torch.testing.assert_close(n[0, :, inner].T, torch.tensor([[0.0, 0.0, -1.0]]).expand(140, 3), atol=1e-6, rtol=0)
+    assert inner.sum() == 12 * 16  # the border takes the one-sided difference toward the image
+    torch.testing.assert_close(n[0, :, inner].T, torch.tensor([[0.0, 0.0, -1.0]]).expand(192, 3), atol=1e-6, rtol=0)
 
 
 def test_tilted_plane_normal_matches_hand_computation():

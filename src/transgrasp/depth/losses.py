@@ -17,6 +17,7 @@ import torch.nn.functional as F  # noqa: N812 - the torch convention
 from torch import Tensor
 
 from transgrasp.depth.config import DepthLossConfig
+from transgrasp.geometry.normals import MAX_DEPTH_JUMP_M
 
 __all__ = [
     "depth_completion_loss",
@@ -70,24 +71,49 @@ def depth_to_points(depth_m: Tensor, K: Tensor) -> Tensor:
     return torch.cat([x, y, depth_m], dim=1)
 
 
-def normals_from_depth_t(depth_m: Tensor, K: Tensor) -> tuple[Tensor, Tensor]:
-    """Unit surface normals from depth gradients (central differences of the back-projected points).
+def _axis_difference(pts: Tensor, has: Tensor, dim: int, max_jump_m: float) -> tuple[Tensor, Tensor]:
+    """``(dP along dim, defined)``: central where both neighbours count, one-sided where one does (see the
+    Convention of :mod:`transgrasp.geometry.normals`)."""
+    h, w = pts.shape[-2:]
+    pad_p = F.pad(pts, (1, 1, 1, 1))
+    pad_h = F.pad(has, (1, 1, 1, 1), value=False)
+    if dim == 3:  # along u (columns)
+        nxt_p, prv_p = pad_p[:, :, 1 : h + 1, 2:], pad_p[:, :, 1 : h + 1, : w]
+        nxt_h, prv_h = pad_h[:, :, 1 : h + 1, 2:], pad_h[:, :, 1 : h + 1, : w]
+    else:  # along v (rows)
+        nxt_p, prv_p = pad_p[:, :, 2:, 1 : w + 1], pad_p[:, :, : h, 1 : w + 1]
+        nxt_h, prv_h = pad_h[:, :, 2:, 1 : w + 1], pad_h[:, :, : h, 1 : w + 1]
+    fwd, bwd = nxt_p - pts, pts - prv_p
+    fwd_ok = has & nxt_h & (fwd[:, 2:3].abs() <= max_jump_m)
+    bwd_ok = has & prv_h & (bwd[:, 2:3].abs() <= max_jump_m)
+    d = torch.where(fwd_ok & bwd_ok, 0.5 * (fwd + bwd), torch.where(fwd_ok, fwd, bwd))
+    return d, fwd_ok | bwd_ok
+
+
+def normals_from_depth_t(
+    depth_m: Tensor, K: Tensor, max_depth_jump_m: float = MAX_DEPTH_JUMP_M
+) -> tuple[Tensor, Tensor]:
+    """Unit surface normals from differences of the back-projected points, differentiable.
+
+    The convention of :func:`transgrasp.geometry.normals_from_depth` (the Convention block of
+    :mod:`transgrasp.geometry.normals`): per axis the central difference where both 4-neighbours have depth
+    within ``max_depth_jump_m``, the one-sided difference where one has, undefined where none has (and where
+    the pixel has no depth), so the loss and the metric see the same normals.
 
     Returns:
         ``(normals, valid)``: FloatTensor[B, 3, H, W] oriented toward the camera (a fronto-parallel
-        plane gives (0, 0, -1)), and BoolTensor[B, 1, H, W], true where the pixel and its four
-        neighbours have depth (border pixels are invalid).
+        plane gives (0, 0, -1)), 0 where undefined; and BoolTensor[B, 1, H, W], true where defined.
     """
     pts = depth_to_points(depth_m, K)
-    pad = F.pad(pts, (1, 1, 1, 1), mode="replicate")
-    d_du = (pad[:, :, 1:-1, 2:] - pad[:, :, 1:-1, :-2]) * 0.5
-    d_dv = (pad[:, :, 2:, 1:-1] - pad[:, :, :-2, 1:-1]) * 0.5
-    # dP/dv x dP/du points toward the camera for a visible surface in the x-right, y-down, z-forward frame.
-    n = torch.cross(d_dv, d_du, dim=1)
-    n = n / n.norm(dim=1, keepdim=True).clamp_min(1e-12)
     has = depth_m > 0
-    hp = F.pad(has, (1, 1, 1, 1), value=False)
-    valid = has & hp[:, :, 1:-1, 2:] & hp[:, :, 1:-1, :-2] & hp[:, :, 2:, 1:-1] & hp[:, :, :-2, 1:-1]
+    d_du, ok_u = _axis_difference(pts, has, 3, max_depth_jump_m)
+    d_dv, ok_v = _axis_difference(pts, has, 2, max_depth_jump_m)
+    # dP/dv x dP/du points toward the camera for positive depth in the x-right, y-down, z-forward frame:
+    # its dot with P is -z_0 z_u z_v / (fx fy) for any choice of one-sided or central differences
+    n = torch.cross(d_dv, d_du, dim=1)
+    norm = n.norm(dim=1, keepdim=True)
+    valid = ok_u & ok_v & (norm > 1e-15)
+    n = torch.where(valid, n / norm.clamp_min(1e-15), torch.zeros_like(n))
     return n, valid
 
 
