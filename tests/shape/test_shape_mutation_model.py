@@ -315,7 +315,8 @@ def test_surface_ring_count_floor_and_disk_radius_equal_to_the_step() -> None:
     assert len(pts) == 2 * 8 + 2  # ceil(2 pi) = 7 -> 8 points per ring, one centre per disk
     np.testing.assert_array_equal(pts[-2:], [[0.0, 0.0, 0.5], [0.0, 0.0, 0.625]])
     np.testing.assert_array_equal(nrm[-2:], [[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]])
-    np.testing.assert_allclose(pts[:8, 2], 0.5) and np.testing.assert_allclose(pts[8:16, 2], 0.625)
+    np.testing.assert_allclose(pts[:8, 2], 0.5)
+    np.testing.assert_allclose(pts[8:16, 2], 0.625)
     # a ring of radius below 1e-4 (the apex) holds no points; default step 2 mm
     cone = end_on((0.004, 0.0), (0.0, 0.004))
     pts, _ = cone.surface()
@@ -351,13 +352,12 @@ def test_surface_of_a_profile_uses_the_gradient_slope() -> None:
     m = end_on((0.25, 0.5, 0.25), (0.0, 0.25, 0.5))
     pts, nrm = m.surface(step_m=0.25)
     # rings at h = 0, 0.25, 0.5; slopes by np.gradient: 1 (one-sided), 0 (centred), -1 (one-sided)
-    first = [0, 13, 13 + 26]  # ceil(2 pi r / 0.25): 7 -> 8 at r = 0.25, 13 at r = 0.5
-    np.testing.assert_allclose(nrm[first[0]], np.array([0.0, -1.0, -1.0]) / math.sqrt(2), atol=1e-15)
+    # ceil(2 pi r / 0.25): 7 -> 8 points at r = 0.25, 13 at r = 0.5; each ring's first point at th = 0
+    np.testing.assert_allclose(nrm[0], np.array([0.0, -1.0, -1.0]) / math.sqrt(2), atol=1e-15)
     np.testing.assert_allclose(nrm[8], [0.0, -1.0, 0.0], atol=1e-15)
     np.testing.assert_allclose(nrm[8 + 13], np.array([0.0, -1.0, 1.0]) / math.sqrt(2), atol=1e-15)
     np.testing.assert_allclose(pts[8], [0.0, -0.5, 0.75], atol=1e-15)
     assert len(pts) == 8 + 13 + 8 + 2 * 1  # disks of radius = step: centre only
-    assert first  # (indices of each ring's first point, for the reader)
 
 
 # ------------------------------------------------------------------ segment_hits / intersect
