@@ -11,10 +11,12 @@ In order, for the masks of one frame (all in the camera frame, the bench plane k
    explains the union at least as well as the better-explained piece (two neighbouring vessels rarely pass: one
    solid explains their union worse than either alone). At most ``4 x N`` union fits per frame.
 4. **Verify** each survivor (:func:`transgrasp.shape.verify.check_model`): dropped with its reason.
-5. **Repair**: a kept mask its model explains well (IoU >= ``repair_min_iou``) is replaced by the model's
-   silhouette, less the pixels a nearer kept object covers (the mask stays modal; the full silhouette is the
-   amodal mask). The model's outline is the physical one: it drops the stray background a network mask
-   bleeds into and fills the glass it misses.
+5. **Re-model** a kept outline that touched a dropped detection, without it as an occluder (it hides nothing).
+6. **Repair** (``repair``, off by default): a kept mask its model explains well (IoU >= ``repair_min_iou``) is
+   replaced by the model's silhouette, less the pixels a nearer kept object covers (the mask stays modal; the full
+   silhouette is the amodal mask). The model's outline is the physical one: it drops the stray background a
+   network mask bleeds into and fills the glass it misses — but where a network mask bites deep into one side the
+   carved model is too thin there, which is why it is off (README, "The consistency stage").
 
 Everything here is pure numpy/scipy on masks; the pipeline turns the result into its instances.
 """
@@ -81,16 +83,14 @@ def run_consistency(
     plane: tuple[np.ndarray, float],
     cfg: VerifyConfig,
     occupied: np.ndarray | None = None,
-    models: list[RevolutionModel | NoModel | None] | None = None,
 ) -> tuple[list[Detection], list[dict[str, Any]], list[str]]:
-    """Steps 1-5 of the module docstring on one frame's detections.
+    """The steps of the module docstring on one frame's detections.
 
     Args:
         masks: (N, H, W) bool, the detector's masks; ``scores``/``labels`` (N,).
         fit: ``(mask, occupied) -> model`` (the pipeline's fit, depth returns and shape settings bound in).
         plane: the bench ``(normal, offset_m)`` in the camera frame (``height = normal . p + offset``).
         occupied: (H, W) bool, the union of every detection (default: of ``masks``).
-        models: models already fitted for ``masks`` (skips those fits), or None.
 
     Returns:
         ``(kept, rejected, notes)``: the detections that pass, in input order of their best member; one dict per
@@ -109,13 +109,12 @@ def run_consistency(
 
     dets: list[Detection] = []
     for i in range(n):
-        if models is None and cfg.precheck:
+        if cfg.precheck:
             why = precheck_mask(masks[i], depth_m, intrinsics, plane[0], plane[1], occ, cfg)
             if why is not None:
                 reject(masks[i], scores[i], why, "precheck", [i])
                 continue
-        model = fit(masks[i], occ) if models is None else models[i]
-        dets.append(Detection(masks[i].copy(), float(scores[i]), int(labels[i]), model, [i]))
+        dets.append(Detection(masks[i].copy(), float(scores[i]), int(labels[i]), fit(masks[i], occ), [i]))
 
     merged = _merge(dets, fit, depth_m, intrinsics, plane, cfg, occ)
     if merged:
