@@ -333,3 +333,19 @@ def test_grow_on_the_box_equals_a_full_frame_dilation():
         m &= rng.random(m.shape) > 0.2
         np.testing.assert_array_equal(_grow(m, 3), ndimage.binary_dilation(m, iterations=3))
     assert not _grow(np.zeros((5, 5), bool), 2).any()
+
+
+def test_precheck_seen_through_threshold_either_side(view):
+    # the mask-only version: returns in the mask whose rays meet the plane where the object would stand
+    _, plane, _, _, depth = view
+    mask = depth > 0
+    bench = bench_depth(plane)
+    draw = np.random.default_rng(6).random(mask.shape)
+    for below, ok in ((CFG.precheck_below_share - 0.1, True), (CFG.precheck_below_share + 0.1, False)):
+        # inside the mask: seen through to the bench, or (share `below`) to a floor 40 cm under the plane;
+        # around it the bench, so only the seen-through test can fire
+        d = np.where(mask & (draw < below), bench + 0.4, bench).astype(np.float32)
+        res = precheck_mask(mask, d, K_D435, plane.normal, plane.offset_m, mask, CFG)
+        assert (res is None) == ok, (below, res)
+        if not ok:
+            assert res[0] == "not_on_bench" and "no bench there" in res[1]

@@ -96,6 +96,8 @@ class VerifyConfig:
     precheck_slack: float = 1.5
     """The mask-only size test allows this much more than the model's (its measure is rougher), so that it only
     drops what the model tests would drop too."""
+    precheck_below_share: float = 0.8
+    """The mask-only version of ``max_below_share`` (looser: its footprint is the mask's extent, not a model's)."""
     precheck_bench_share: float = 0.2
     """The mask-only bench test drops a detection when at most this share of the returns around where it meets
     the bench lie on the bench (its ring also holds neighbours the model's footprint ring leaves out, so it
@@ -267,12 +269,21 @@ def precheck_mask(
     raw = depth_m[rv[close], ru[close]]
     valid = raw > 0
     n = int(valid.sum())
-    if n < cfg.min_bench_samples:
-        return None
-    share = float((np.abs(raw[valid] - t[close][valid]) <= cfg.bench_tol_m).mean())
-    if share <= cfg.precheck_bench_share:
-        return "not_on_bench", (f"where the mask meets the bench plane only {100 * share:.0f}% of {n} returns around "
-                                "it lie on the bench: it stands beyond the bench")
+    if n >= cfg.min_bench_samples:
+        share = float((np.abs(raw[valid] - t[close][valid]) <= cfg.bench_tol_m).mean())
+        if share <= cfg.precheck_bench_share:
+            return "not_on_bench", (f"where the mask meets the bench plane only {100 * share:.0f}% of {n} returns "
+                                    "around it lie on the bench: it stands beyond the bench")
+    # seen through the mask itself: rays that meet the plane where the object would stand must end on the bench
+    mv, mu = np.nonzero(crop & (depth_m[box[0]:box[1], box[2]:box[3]] > 0))
+    pm = _plane_rays(mv + box[0], mu + box[2], intrinsics, up, plane_offset_m, 3000)
+    under = pm.hits & (np.linalg.norm(pm.rays * np.where(pm.hits, pm.t, 0.0)[:, None] - centre, axis=1) <= reach)
+    n_under = int(under.sum())
+    if n_under >= cfg.min_returns:
+        beyond = float((depth_m[pm.vv[under], pm.uu[under]] > pm.t[under] + cfg.bench_tol_m).mean())
+        if beyond > cfg.precheck_below_share:
+            return "not_on_bench", (f"{100 * beyond:.0f}% of {n_under} returns in the mask that should end on the "
+                                    "bench where it would stand lie beyond the bench plane: there is no bench there")
     return None
 
 
