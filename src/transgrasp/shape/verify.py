@@ -221,12 +221,14 @@ def precheck_mask(
     """``(code, reason)`` when the mask alone shows that no vessel on the bench made it, else None.
 
     A few milliseconds instead of a model fit. The size test is looser than the model's (by
-    ``cfg.precheck_slack``); the bench test drops only when almost nothing around where the mask meets the bench
-    is bench (``precheck_bench_share``). On Tracebot 001 it drops 55 of the detector's 110 false detections and
-    none of the 26 true ones; on held-out synthetic clutter 1 of 170 true masks (which the model checks drop too):
+    ``cfg.precheck_slack``); the bench tests drop only when almost nothing around where the mask meets the bench
+    is bench (``precheck_bench_share``), or when most returns seen through the mask where it would stand lie
+    beyond the bench (``precheck_below_share``). On Tracebot 001 it drops 98 of the detector's 110 false
+    detections and none of the 26 true masks; on held-out synthetic clutter 1 of 170 true masks:
 
-    * ``not_on_bench``: no ray through the mask comes down to the bench (a window, a lamp); or the bench is not
-      seen around where the mask meets it (the sensor sees the floor beyond the bench's edge there);
+    * ``not_on_bench``: no ray through the mask comes down to the bench (a window, a lamp); the bench is not
+      seen around where the mask meets it, or not seen *through* it there (the sensor sees the floor beyond the
+      bench's edge);
     * ``implausible_size``: taller than the tallest catalogue vessel, or wider *and* taller than the widest one
       (neither standing nor lying fits), with the margins.
     """
