@@ -353,3 +353,46 @@ def test_a_K_entry_that_is_not_nine_numbers(tmp_path) -> None:
     with pytest.raises(InputError) as info:
         CameraIntrinsics.from_file(p)
     assert str(info.value) == f"{p}: K must hold 9 numbers (a 3x3 camera matrix), got {str(K)[:80]!r}"
+
+
+# ------------------------------------------------------------------ cropped
+# fx != fy, cx != cy, width != height and x0 != y0, so a swapped field or offset shows
+CROP_K = CameraIntrinsics(fx=100.0, fy=50.0, cx=31.5, cy=23.25, width=64, height=48)
+
+
+def test_cropped_shifts_the_principal_point_by_the_window_origin() -> None:
+    c = CROP_K.cropped(10, 4, 20, 16)
+    # focal lengths kept; cx = 31.5 - 10, cy = 23.25 - 4; the window's size
+    assert (c.fx, c.fy, c.cx, c.cy, c.width, c.height) == (100.0, 50.0, 21.5, 19.25, 20, 16)
+    assert type(c) is CameraIntrinsics and c.shape == (16, 20)
+
+
+def test_cropped_takes_integral_numbers_as_pixel_counts() -> None:
+    c = CROP_K.cropped(10.0, np.int64(4), np.float32(20.0), 16.9)  # int(): 16.9 -> 16
+    assert (c.cx, c.cy, c.width, c.height) == (21.5, 19.25, 20, 16)
+    assert type(c.width) is int and type(c.height) is int
+
+
+def test_cropped_windows_on_the_image_border_are_fine() -> None:
+    assert CROP_K.cropped(0, 0, 64, 48) == CROP_K
+    one = CROP_K.cropped(63, 47, 1, 1)  # the last pixel
+    assert (one.cx, one.cy, one.width, one.height) == (-31.5, -23.75, 1, 1)
+    right = CROP_K.cropped(44, 0, 20, 48)  # x0 + width == width
+    assert (right.cx, right.cy, right.width, right.height) == (-12.5, 23.25, 20, 48)
+    bottom = CROP_K.cropped(0, 32, 64, 16)  # y0 + height == height
+    assert (bottom.cx, bottom.cy, bottom.width, bottom.height) == (31.5, -8.75, 64, 16)
+
+
+@pytest.mark.parametrize(("w", "h"), [(0, 16), (20, 0), (-1, 16), (20, -1), (0, 0)])
+def test_cropped_rejects_a_non_positive_size(w: int, h: int) -> None:
+    with pytest.raises(InputError, match=rf"^cannot crop intrinsics to {w}x{h}; give a positive size$"):
+        CROP_K.cropped(0, 0, w, h)
+
+
+@pytest.mark.parametrize("window", [(-1, 0, 20, 16), (0, -1, 20, 16), (45, 0, 20, 16), (0, 33, 20, 16),
+                                    (0, 0, 65, 16), (0, 0, 20, 49), (64, 47, 1, 1), (63, 48, 1, 1)])
+def test_cropped_rejects_a_window_outside_the_image(window) -> None:
+    x0, y0, w, h = window
+    with pytest.raises(InputError, match=rf"^crop {w}x{h} at \({x0}, {y0}\) leaves the 64x48 image; clip the window "
+                                         r"to the image first$"):
+        CROP_K.cropped(*window)

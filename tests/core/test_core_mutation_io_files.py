@@ -247,3 +247,151 @@ def test_png_chunk_lengths_are_checked_to_the_last_chunk(tmp_path) -> None:
     (tmp_path / "x.png").write_bytes(b"GIF89a not a png")
     with pytest.raises(InputError, match=r"x\.png: cannot decode as a 16-bit depth image$"):
         tio.read_depth_png(tmp_path / "x.png")
+
+
+# ------------------------------------------------------------------ atomic folders, discarding, leftovers
+def _umask() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
+
+
+def _rmtree_fails_unless_ignored(real):
+    """shutil.rmtree as on a share that refuses the removal: it raises unless told to ignore errors."""
+    calls: list[Path] = []
+
+    def rmtree(path, ignore_errors=False, onerror=None):
+        calls.append(Path(path))
+        if not ignore_errors:
+            raise OSError(f"cannot remove {path}")
+        real(path, ignore_errors=True)
+
+    return rmtree, calls
+
+
+def test_atomic_dir_stages_a_hidden_tmp_folder_beside_the_target(tmp_path) -> None:
+    target = tmp_path / "out"
+    with tio.atomic_dir(str(target)) as staging:  # a str is fine
+        assert isinstance(staging, Path) and staging.is_dir() and list(staging.iterdir()) == []
+        assert staging.parent == tmp_path and staging.name.startswith(".out.") and staging.name.endswith(".tmp")
+        assert staging.stat().st_mode & 0o777 == 0o700  # mkdtemp's, until it is renamed
+        (staging / "f").write_text("1")
+    assert target.is_dir() and (target / "f").read_text() == "1"
+    assert target.stat().st_mode & 0o7777 == 0o777 & ~_umask()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_atomic_dir_in_the_current_folder(tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    with tio.atomic_dir("here") as staging:
+        assert staging.parent.resolve() == tmp_path.resolve()
+        (staging / "f").write_text("1")
+    assert (tmp_path / "here" / "f").read_text() == "1"
+
+
+def test_atomic_dir_rejections_name_the_path(tmp_path) -> None:
+    with pytest.raises(InputError, match=r"^output folder does not exist: .*no; create it or choose another output "
+                                         r"path$"), tio.atomic_dir(tmp_path / "no" / "x"):
+        pytest.fail("entered")
+    (tmp_path / "f.txt").write_text("x")
+    with pytest.raises(InputError, match=r"^output .*f\.txt is a file; give a folder path$"), \
+            tio.atomic_dir(tmp_path / "f.txt"):
+        pytest.fail("entered")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.txt"]  # nothing staged
+
+
+def test_atomic_dir_replacing_moves_the_old_folder_aside_as_hidden_old(tmp_path, monkeypatch) -> None:
+    target = tmp_path / "out"
+    target.mkdir()
+    (target / "old.txt").write_text("old")
+    kept: list[Path] = []
+    monkeypatch.setattr(tio.shutil, "rmtree", lambda p, ignore_errors=False: kept.append(Path(p)))
+    with tio.atomic_dir(target) as staging:
+        (staging / "new.txt").write_text("new")
+    assert sorted(p.name for p in target.iterdir()) == ["new.txt"]
+    # the trash folder (left here: rmtree is stubbed) holds the old folder as 'old'
+    (trash,) = kept
+    assert trash.parent == tmp_path and trash.name.startswith(".out.") and trash.name.endswith(".old")
+    assert sorted(p.name for p in trash.iterdir()) == ["old"] and (trash / "old" / "old.txt").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["out", trash.name])
+
+
+def test_atomic_dir_survives_a_failing_cleanup(tmp_path, monkeypatch) -> None:
+    rmtree, calls = _rmtree_fails_unless_ignored(tio.shutil.rmtree)
+    monkeypatch.setattr(tio.shutil, "rmtree", rmtree)
+    target = tmp_path / "out"
+    target.mkdir()
+    with tio.atomic_dir(target) as staging:  # replacing: the trash removal must not fail the write
+        (staging / "a").write_text("a")
+    assert (target / "a").read_text() == "a" and len(calls) == 1
+    with pytest.raises(RuntimeError, match=r"^boom$"), tio.atomic_dir(target) as staging:
+        staging_seen = staging
+        raise RuntimeError("boom")  # the removal of the staged folder must not hide this error
+    assert not staging_seen.exists() and calls[-1] == staging_seen
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_discard_dir_renames_to_hidden_old_then_removes(tmp_path, monkeypatch) -> None:
+    (tmp_path / "gone" / "sub").mkdir(parents=True)
+    (tmp_path / "gone" / "sub" / "x").write_text("x")
+    (tmp_path / "other").mkdir()
+    kept: list[Path] = []
+    monkeypatch.setattr(tio.shutil, "rmtree", lambda p, ignore_errors=False: kept.append(Path(p)))
+    tio.discard_dir(str(tmp_path / "gone"))
+    (trash,) = kept
+    assert trash.parent == tmp_path and trash.name.startswith(".gone.") and trash.name.endswith(".old")
+    assert sorted(p.name for p in trash.iterdir()) == ["old"] and (trash / "old" / "sub" / "x").read_text() == "x"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([trash.name, "other"])
+
+
+def test_discard_dir_survives_a_failing_removal(tmp_path, monkeypatch) -> None:
+    rmtree, calls = _rmtree_fails_unless_ignored(tio.shutil.rmtree)
+    monkeypatch.setattr(tio.shutil, "rmtree", rmtree)
+    (tmp_path / "gone").mkdir()
+    tio.discard_dir(tmp_path / "gone")
+    assert len(calls) == 1 and list(tmp_path.iterdir()) == []
+
+
+def test_remove_temporaries_of_one_output(tmp_path) -> None:
+    for name in (".r.json.1.json", ".r.json.2.json", ".r.jsonx", "r.json", ".s.json.1.json", ".R.json.3.json"):
+        (tmp_path / name).write_text("")
+    (tmp_path / ".r.json.d.tmp" / "sub").mkdir(parents=True)
+    (tmp_path / ".r.json.d.tmp" / "sub" / "f").write_text("")
+    removed = tio.remove_temporaries(str(tmp_path), "r.json.")
+    assert removed == [tmp_path / ".r.json.1.json", tmp_path / ".r.json.2.json", tmp_path / ".r.json.d.tmp"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".R.json.3.json", ".r.jsonx", ".s.json.1.json", "r.json"]
+    assert tio.remove_temporaries(tmp_path, "r.json.") == []  # nothing left: an empty list
+
+
+def test_remove_temporaries_unlinks_a_link_to_a_folder_and_keeps_its_target(tmp_path) -> None:
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "keep").write_text("k")
+    (tmp_path / ".o.lnk").symlink_to(tmp_path / "data", target_is_directory=True)
+    (tmp_path / ".o.dead").symlink_to(tmp_path / "nowhere")  # a dangling link goes too
+    assert tio.remove_temporaries(tmp_path, "o.") == [tmp_path / ".o.dead", tmp_path / ".o.lnk"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["data"] and (tmp_path / "data" / "keep").read_text() == "k"
+
+
+def test_remove_temporaries_tolerates_entries_that_vanish_or_resist(tmp_path, monkeypatch) -> None:
+    (tmp_path / ".o.dir").mkdir()
+    (tmp_path / ".o.file").write_text("")
+    listed = sorted(tmp_path.glob(".o.*"))
+    (tmp_path / ".o.file").unlink()  # removed by someone else between the listing and the removal
+    real_glob = Path.glob
+    monkeypatch.setattr(Path, "glob",
+                        lambda self, pattern: iter(listed) if self == tmp_path else real_glob(self, pattern))
+    rmtree, calls = _rmtree_fails_unless_ignored(tio.shutil.rmtree)
+    monkeypatch.setattr(tio.shutil, "rmtree", rmtree)
+    assert tio.remove_temporaries(tmp_path, "o.") == listed
+    assert calls == [tmp_path / ".o.dir"] and list(tmp_path.iterdir()) == []
+
+
+def test_remove_temporaries_rejections(tmp_path) -> None:
+    (tmp_path / ".x").write_text("")
+    with pytest.raises(InputError, match=r"^remove_temporaries needs a non-empty prefix \(it would match every hidden "
+                                         r"entry\)$"):
+        tio.remove_temporaries(tmp_path, "")
+    (tmp_path / "f").write_text("")
+    assert tio.remove_temporaries(tmp_path / "f", "x") == []  # a file is not a folder: nothing to do
+    assert tio.remove_temporaries(tmp_path / "none", "x") == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".x", "f"]

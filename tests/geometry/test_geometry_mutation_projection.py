@@ -7,8 +7,9 @@ import warnings
 import numpy as np
 import pytest
 
-from transgrasp.core import CameraIntrinsics, InputError
-from transgrasp.geometry.projection import backproject, check_mask, pixel_grid, project
+from transgrasp.core import CameraIntrinsics, InputError, RGBDFrame
+from transgrasp.geometry import projection
+from transgrasp.geometry.projection import backproject, check_mask, checked_depth, pixel_grid, project
 
 # non-square, fx != fy, so a swapped axis or focal length shows
 K = CameraIntrinsics(fx=100.0, fy=50.0, cx=1.0, cy=0.5, width=4, height=2)
@@ -107,3 +108,64 @@ def test_project_round_trips_backproject() -> None:
 def test_project_rejects_non_n_by_3(shape) -> None:
     with pytest.raises(InputError, match=r"^points must be \(N, 3\), got \("):
         project(np.zeros(shape), K)
+
+
+# ------------------------------------------------------------------ a checked frame instead of depth + intrinsics
+DEPTH = np.array([[0.5, 0.0, 1.0, 2.0], [1.0, 1.0, 0.0, 0.4]], np.float32)
+
+
+def _frame(depth: np.ndarray = DEPTH) -> RGBDFrame:
+    return RGBDFrame(np.zeros((2, 4, 3), np.uint8), depth, K)
+
+
+def test_checked_depth_of_a_frame_is_its_own_depth_and_intrinsics(monkeypatch) -> None:
+    frame = _frame()
+    monkeypatch.setattr(projection, "validate_depth_m", lambda *a, **k: pytest.fail("a frame's depth checked again"))
+    depth, intr = checked_depth(frame, None)
+    assert depth is frame.depth_m and intr is frame.intrinsics
+    # the same intrinsics given again (an equal value, not the same object) are fine
+    same = CameraIntrinsics(fx=100.0, fy=50.0, cx=1.0, cy=0.5, width=4, height=2)
+    depth, intr = checked_depth(frame, same)
+    assert depth is frame.depth_m and intr is frame.intrinsics
+
+
+def test_checked_depth_of_a_raw_array_is_validated() -> None:
+    depth, intr = checked_depth(DEPTH.astype(np.float64), K)
+    assert depth.dtype == np.float32 and intr is K
+    np.testing.assert_array_equal(depth, DEPTH)
+    with pytest.raises(InputError, match=r"^a bare depth array needs its intrinsics \(or pass an RGBDFrame\)$"):
+        checked_depth(DEPTH, None)
+
+
+@pytest.mark.parametrize("other", [CameraIntrinsics(fx=100.0, fy=50.0, cx=1.0, cy=0.75, width=4, height=2),
+                                   CameraIntrinsics(fx=100.0, fy=50.0, cx=1.0, cy=0.5, width=2, height=4)])
+def test_a_frame_refuses_other_intrinsics(other) -> None:
+    with pytest.raises(InputError, match=r"^a frame carries its own intrinsics; pass frame\.with_depth\(\.\.\.\) or "
+                                         r"frame\.cropped\(\.\.\.\) instead of other intrinsics$"):
+        backproject(_frame(), other)
+
+
+def test_backproject_of_a_frame_by_hand(monkeypatch) -> None:
+    monkeypatch.setattr(projection, "validate_depth_m", lambda *a, **k: pytest.fail("a frame's depth checked again"))
+    frame = _frame()
+    # the same hand-computed points as from the bare depth and K (test_backproject_by_hand)
+    expected = [[-0.005, -0.005, 0.5], [0.01, -0.01, 1.0], [0.04, -0.02, 2.0], [-0.01, 0.01, 1.0],
+                [0.0, 0.01, 1.0], [0.008, 0.004, 0.4]]
+    flat = backproject(frame)
+    assert flat.dtype == np.float32 and flat.shape == (6, 3)
+    np.testing.assert_allclose(flat, expected, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(backproject(frame, K), expected, rtol=1e-6, atol=1e-9)
+    org = backproject(frame, organized=True)
+    np.testing.assert_allclose(org[0, 3], [0.04, -0.02, 2.0], rtol=1e-6)
+    assert np.isnan(org[0, 1]).all() and np.isnan(org[1, 2]).all()
+    mask = np.zeros((2, 4), bool)
+    mask[1, 3] = True
+    np.testing.assert_allclose(backproject(frame, mask=mask), [[0.008, 0.004, 0.4]], rtol=1e-6)
+
+
+def test_backproject_of_a_cropped_frame_by_hand() -> None:
+    # window x0=2, y0=1, 2x1: pixels (2, 1) and (3, 1) of the image, depths 0 and 0.4; cx = 1 - 2, cy = 0.5 - 1
+    crop = _frame().cropped(2, 1, 2, 1)
+    assert crop.intrinsics == CameraIntrinsics(fx=100.0, fy=50.0, cx=-1.0, cy=-0.5, width=2, height=1)
+    # crop pixel (1, 0), z = 0.4: ((1 + 1) 0.4 / 100, (0 + 0.5) 0.4 / 50, 0.4), as pixel (3, 1) of the image
+    np.testing.assert_allclose(backproject(crop), [[0.008, 0.004, 0.4]], rtol=1e-6)
