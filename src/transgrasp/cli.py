@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import os
 import pkgutil
 import signal
@@ -48,6 +49,30 @@ def _ignore_signal(signum: int, frame: FrameType | None) -> None:
     """A second SIGTERM while the first one unwinds is ignored, so the clean-up is not cut short."""
 
 
+class _DropSwallowedStop(logging.Filter):
+    """Drops log records that carry our own stop (SIGTERM's :class:`TerminatedError`, Ctrl-C's KeyboardInterrupt).
+
+    Some libraries catch ``BaseException`` and log it with its traceback before carrying on (trimesh's sparse
+    fallback in ``weighted_vertex_normals``); the stop is honoured all the same (the request flag), so such a
+    record is only a traceback where the user must see one line.
+    """
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        return not isinstance(exc, TerminatedError | KeyboardInterrupt)
+
+
+_DROP_SWALLOWED_STOP = _DropSwallowedStop()
+
+
+def install_stop_log_filter() -> None:
+    """Attach :class:`_DropSwallowedStop` to the handlers a library's warning reaches (the root logger's, and
+    logging's last-resort stderr handler when none is configured). Idempotent."""
+    for handler in (logging.lastResort, *logging.getLogger().handlers):
+        if handler is not None and _DROP_SWALLOWED_STOP not in handler.filters:
+            handler.addFilter(_DROP_SWALLOWED_STOP)
+
+
 def _raise_terminated(signum: int, frame: FrameType | None) -> None:
     """SIGTERM: note the stop (the loops check it where C code swallowed the exception), then raise at once."""
     signal.signal(signal.SIGTERM, _ignore_signal)  # a Python handler, not SIG_IGN: spawned workers must not inherit it
@@ -75,6 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     stage = getattr(args, f"{args.command}_command", None)
     name = f"transgrasp {args.command}" + (f" {stage}" if stage else "")
     hint = getattr(args, "resume_hint", None)
+    install_stop_log_filter()
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
     clear_stop()
