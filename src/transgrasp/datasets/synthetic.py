@@ -25,8 +25,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -37,6 +35,7 @@ from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.errors import InputError
 from transgrasp.core.frame import validate_depth_m, validate_rgb
 from transgrasp.core.io import (
+    atomic_dir,
     atomic_save_json,
     atomic_write_text,
     cv2,
@@ -242,8 +241,7 @@ def write_sample(
     target = root / sample_id
     if target.exists() and not overwrite:
         raise InputError(f"sample folder already exists: {target}; pass overwrite=True to replace it")
-    tmp = Path(tempfile.mkdtemp(prefix=f".{sample_id}.", suffix=".tmp", dir=root))
-    try:
+    with atomic_dir(target) as tmp:  # staged as .<id>.<random>.tmp, renamed in when every file is written
         write_rgb(tmp / "rgb.png", rgb)
         write_depth_png(tmp / "depth_raw.png", raw, depth_scale)
         write_depth_png(tmp / "depth_gt.png", gt, depth_scale)
@@ -253,17 +251,6 @@ def write_sample(
             atomic_save_json(tmp / "meta.json", meta_out)
         except (TypeError, ValueError) as exc:
             raise InputError(f"meta is not JSON-serialisable ({exc}); use numbers, strings, lists, arrays") from exc
-        os.chmod(tmp, 0o755)  # mkdtemp makes 0700 folders
-        if target.exists():
-            trash = Path(tempfile.mkdtemp(prefix=f".{sample_id}.", suffix=".old", dir=root))
-            os.replace(target, trash / "old")
-            os.replace(tmp, target)
-            shutil.rmtree(trash, ignore_errors=True)
-        else:
-            os.replace(tmp, target)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
     return target
 
 
