@@ -152,6 +152,9 @@ class ObjectResult:
     amodal_mask: np.ndarray | None = None
     """(H, W) bool, the model's whole silhouette (also where a nearer object hides it) when the consistency stage
     replaced the detector's mask by the model's outline (the instance mask is then the modal part); else None."""
+    source: str = "detector"
+    """Where the object's mask came from: ``"detector"`` (or the caller's instances), or ``"depth"`` when the
+    consistency stage recovered a vessel the detector missed from the raw depth (``members`` is then empty)."""
     skipped: str | None = None
     """Why the object got no grasp analysis (too few points, ...), else None."""
 
@@ -219,9 +222,10 @@ class PipelineResult:
                 "n_mask_pixels": obj.n_mask_pixels,
                 "skipped": obj.skipped,
             }
-            if obj.members:
+            if obj.members or obj.source == "depth":
                 entry["detections"] = obj.members
-                entry["mask_source"] = "model" if obj.amodal_mask is not None else "detector"
+                entry["mask_source"] = ("depth" if obj.source == "depth"
+                                        else "model" if obj.amodal_mask is not None else "detector")
             if obj.geometry is not None:
                 g = obj.geometry
                 entry.update(
@@ -524,7 +528,7 @@ class Pipeline:
         if active and target is not None:
             notes.append("a target was named: the consistency stage kept every detection as it is")
             active = False
-        if not active or len(inst) == 0:
+        if not active or (len(inst) == 0 and not cfg.verify.recover):
             for obj in objects:
                 obj.model = fit(inst.masks[obj.index])
             return inst, objects, []
@@ -532,7 +536,7 @@ class Pipeline:
             inst.masks, inst.scores, inst.labels, fit, frame.depth_m, frame.intrinsics,
             (np.asarray(table.normal), float(table.offset_m)), cfg.verify, occupied=occupied)
         notes.extend(stage_notes)
-        if not rejected and all(len(d.members) == 1 and not d.repaired for d in kept):
+        if not rejected and all(len(d.members) == 1 and not d.repaired and d.source == "detector" for d in kept):
             for obj, d in zip(objects, kept, strict=True):
                 obj.model, obj.members = d.model, d.members
             return inst, objects, []
@@ -543,7 +547,7 @@ class Pipeline:
         objects = []
         for k, d in enumerate(kept):
             o = ObjectResult(k, d.label, d.score, int(d.mask.sum()), model=d.model, members=d.members,
-                             amodal_mask=d.amodal)
+                             amodal_mask=d.amodal, source=d.source)
             objects.append(o)
         return inst, objects, rejected
 

@@ -12,7 +12,11 @@ In order, for the masks of one frame (all in the camera frame, the bench plane k
    solid explains their union worse than either alone). At most ``4 x N`` union fits per frame.
 4. **Verify** each survivor (:func:`transgrasp.shape.verify.check_model`): dropped with its reason.
 5. **Re-model** a kept outline that touched a dropped detection, without it as an occluder (it hides nothing).
-6. **Repair** (``repair``, off by default): a kept mask its model explains well (IoU >= ``repair_min_iou``) is
+6. **Recover** (``recover``): vessels the detector missed, proposed from the raw depth where something stands
+   on the bench that no kept detection covers (:mod:`transgrasp.shape.recover`), modelled, merged (a glass
+   wall's returns often come in pieces) and verified like detections, and kept only where the sensor saw the
+   model's silhouette as glass.
+7. **Repair** (``repair``, off by default): a kept mask its model explains well (IoU >= ``repair_min_iou``) is
    replaced by the model's silhouette, less the pixels a nearer kept object covers (the mask stays modal; the full
    silhouette is the amodal mask). The model's outline is the physical one: it drops the stray background a
    network mask bleeds into and fills the glass it misses — but where a network mask bites deep into one side the
@@ -32,6 +36,7 @@ from scipy import ndimage
 
 from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.shape.model import NoModel, RevolutionModel
+from transgrasp.shape.recover import glass_evidence, propose_from_depth
 from transgrasp.shape.verify import VerifyConfig, check_model, precheck_mask, same_object
 
 __all__ = ["Detection", "run_consistency"]
@@ -52,6 +57,7 @@ class Detection:
         members: indices of the input detections it is made of (more than one when fragments were merged).
         amodal: (H, W) bool, the model's whole silhouette (seen or hidden behind a nearer object) when repaired.
         repaired: whether ``mask`` is the model's silhouette (else the detector's own mask).
+        source: ``"detector"``, or ``"depth"`` for a vessel recovered from the raw depth (no members, score 0).
     """
 
     mask: np.ndarray
@@ -61,11 +67,13 @@ class Detection:
     members: list[int] = field(default_factory=list)
     amodal: np.ndarray | None = None
     repaired: bool = False
+    source: str = "detector"
 
 
 def _rank(d: Detection) -> float:
     """Detector confidence x how well one vessel explains the mask: which of two duplicates to keep."""
-    return d.score * (d.model.iou if isinstance(d.model, RevolutionModel) else 0.0)
+    confidence = d.score if d.source == "detector" else 1.0  # proposals from the depth have no score
+    return confidence * (d.model.iou if isinstance(d.model, RevolutionModel) else 0.0)
 
 
 def _box_list(mask: np.ndarray) -> list[float]:
@@ -141,12 +149,47 @@ def run_consistency(
     if rejected:
         notes.append(f"consistency: {len(rejected)} detection(s) rejected ("
                      + ", ".join(sorted({r['code'] for r in rejected})) + ")")
+    if cfg.recover and depth_m is not None:
+        found, n_prop = _recover(kept, fit, depth_m, intrinsics, plane, cfg, n)
+        if n_prop:
+            notes.append(f"recovery: {n_prop} region(s) of the raw depth no detection covers were modelled, "
+                         f"{len(found)} kept as vessels the detector missed")
+        kept.extend(found)
     if cfg.repair:
         n_rep = _repair(kept, intrinsics, cfg)
         if n_rep:
             notes.append(f"consistency: {n_rep} mask(s) replaced by their model's silhouette")
-    kept.sort(key=lambda d: min(d.members))
+    kept.sort(key=lambda d: min(d.members) if d.members else n)
     return kept, rejected, notes
+
+
+def _recover(
+    kept: list[Detection], fit: FitFn, depth_m: np.ndarray, intrinsics: CameraIntrinsics,
+    plane: tuple[np.ndarray, float], cfg: VerifyConfig, n_inputs: int,
+) -> tuple[list[Detection], int]:
+    """Step 6: ``(recovered detections, number of proposals modelled)``."""
+    covered = np.asarray(np.any([d.mask for d in kept], axis=0), dtype=bool) if kept else None
+    props = propose_from_depth(depth_m, intrinsics, plane[0], plane[1], covered, cfg)
+    if not props:
+        return [], 0
+    occ = np.zeros(depth_m.shape, bool) if covered is None else covered.copy()
+    for p in props:
+        occ |= p.mask
+    dets: list[Detection] = []
+    for p in props:
+        if cfg.precheck and precheck_mask(p.mask, depth_m, intrinsics, plane[0], plane[1], occ, cfg) is not None:
+            continue
+        dets.append(Detection(p.mask, 0.0, 1, fit(p.mask, occ), [], source="depth"))
+    _merge(dets, fit, depth_m, intrinsics, plane, cfg, occ)
+    found = []
+    for d in dets:
+        if not isinstance(d.model, RevolutionModel):
+            continue
+        if check_model(d.model, d.mask, depth_m, intrinsics, cfg, plane, occ) is not None:
+            continue
+        if glass_evidence(d.model, depth_m, intrinsics, cfg, occupied=occ).share >= cfg.recover_min_glass_share:
+            found.append(d)
+    return found, len(props)
 
 
 def _grow(mask: np.ndarray, px: int) -> np.ndarray:
@@ -207,7 +250,8 @@ def _merge(
                 if check_model(m_union, union, depth_m, intrinsics, cfg, plane, occ) is not None:
                     continue
                 lead = a if a.score >= b.score else b
-                dets[i] = Detection(union, max(a.score, b.score), lead.label, m_union, a.members + b.members)
+                dets[i] = Detection(union, max(a.score, b.score), lead.label, m_union, a.members + b.members,
+                                    source=lead.source)
                 grown[i] = _grow(union, 3)
                 del dets[j], grown[j]
                 changed = True

@@ -107,6 +107,28 @@ class VerifyConfig:
     object covers are taken out, so the mask stays modal) when the model explains the mask well."""
     repair_min_iou: float = 0.75
     """... at least this well (silhouette IoU); below it the network's mask is kept."""
+    recover: bool = True
+    """Propose vessels the detector missed from the raw depth (:mod:`transgrasp.shape.recover`: compact regions
+    of returns above the bench that no kept detection covers), each modelled and verified like a detection and
+    kept only when the sensor saw its silhouette as glass (``recover_min_glass_share``)."""
+    recover_min_height_m: float = 0.01
+    """A return this far above the bench plane belongs to something standing on it (the bench's own returns lie
+    within a few mm)."""
+    recover_noise_k: float = 4.0
+    """... and more than this many times the bench's own height noise at that depth (estimated on each frame as
+    ``a z**2``, :func:`transgrasp.shape.recover.bench_noise`)."""
+    recover_gap_m: float = 0.01
+    """Returns of one object closer than this (at their depth) form one region: a glass wall leaves holes between
+    its returns."""
+    recover_max: int = 4
+    """At most this many proposals per frame (largest first): each costs a model fit."""
+    recover_see_through_m: float = 0.005
+    """A return this far behind a proposal's model surface was seen through it."""
+    recover_min_glass_share: float = 0.25
+    """A proposal is kept only when at least this share of its model's silhouette has no return or a
+    seen-through one, beyond the share of the bench around it without a return (an opaque object returns most
+    of its pixels on its surface, and the detector ignores it on purpose; a bump of sensor noise on a far bench
+    loses no more than the bench does)."""
 
 
 @dataclass(frozen=True)

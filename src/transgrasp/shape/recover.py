@@ -1,0 +1,223 @@
+"""Recovery: vessels the detector missed, proposed from the sensor's own tell and judged by their object models.
+
+A RealSense-like sensor loses or sees through most of a glass vessel's pixels, but what it does return of it (the
+opaque foot, a cap, the front wall's glints) lies *above* the bench plane, where the bench itself would be. So a
+vessel standing on the bench leaves a compact region of returns above the plane, with holes, inside the bench — a
+region the detector's masks may not cover. :func:`propose_from_depth` turns each such region into a candidate
+mask (the convex hull of its above-plane returns: a solid of revolution's silhouette is close to convex, and the
+hull also takes in the missing pixels between the returns); the consistency stage then models and verifies it
+like any detection, and :func:`glass_evidence` asks whether the sensor saw it as glass (missing or seen-through
+returns across its model's silhouette) rather than as an opaque object, which the detector is right to ignore.
+
+Sizes are metres, converted to pixels at each region's own depth; pure numpy/scipy (qhull for the hulls).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import ConvexHull, QhullError
+
+from transgrasp.core.camera import CameraIntrinsics
+from transgrasp.shape.model import RevolutionModel
+from transgrasp.shape.verify import VerifyConfig, catalogue_ranges
+
+__all__ = ["GlassEvidence", "Proposal", "bench_noise", "glass_evidence", "height_above_plane", "propose_from_depth"]
+
+
+@dataclass(frozen=True)
+class Proposal:
+    """A candidate vessel from the depth alone.
+
+    Attributes:
+        mask: (H, W) bool, the convex hull of the region's above-plane returns, less what other detections cover.
+        n_above: above-plane returns in the region.
+        missing_share: share of the hull's pixels without a return.
+        depth_m: median depth of the region's returns (the scale its sizes were judged at).
+    """
+
+    mask: np.ndarray
+    n_above: int
+    missing_share: float
+    depth_m: float
+
+
+def height_above_plane(
+    depth_m: np.ndarray, intrinsics: CameraIntrinsics, plane_normal: np.ndarray, plane_offset_m: float
+) -> np.ndarray:
+    """(H, W) float32 metres above the plane ``normal . p + offset = 0`` (normal toward the camera); NaN where
+    the depth is missing."""
+    H, W = depth_m.shape
+    n = np.asarray(plane_normal, np.float64)
+    n = n / np.linalg.norm(n)
+    # n . (z * ray) + offset with ray = ((u - cx) / fx, (v - cy) / fy, 1): separable in u and v
+    cu = (np.arange(W) - intrinsics.cx) / intrinsics.fx * n[0]
+    cv = (np.arange(H) - intrinsics.cy) / intrinsics.fy * n[1]
+    per_metre = (cv[:, None] + cu[None, :] + n[2]).astype(np.float32)
+    h = depth_m * per_metre + np.float32(plane_offset_m)
+    return np.where(depth_m > 0, h, np.float32(np.nan)).astype(np.float32)
+
+
+def bench_noise(depth_m: np.ndarray, height_m: np.ndarray, band_m: float = 0.03) -> float:
+    """The bench's height noise as ``sigma(z) = a z**2`` (a stereo sensor's depth error grows with the square of the
+    distance): ``a`` in 1/m, a robust (MAD) fit over the returns within ``band_m`` of the plane; 0 when there are
+    too few. Estimated on each frame, so a noisier sensor or a farther bench raises the cut by itself."""
+    with np.errstate(invalid="ignore"):
+        near = np.isfinite(height_m) & (np.abs(height_m) < band_m) & (depth_m > 0)
+    if near.sum() < 100:
+        return 0.0
+    step = max(1, int(near.sum()) // 50000)
+    z = depth_m[near][::step].astype(np.float64)
+    r = height_m[near][::step].astype(np.float64)
+    return float(1.4826 * np.median(np.abs(r - np.median(r)) / (z * z)))
+
+
+def _footprint_pixels(
+    vv: np.ndarray, uu: np.ndarray, depth: np.ndarray, h: np.ndarray, intrinsics: CameraIntrinsics,
+    plane_normal: np.ndarray, shape: tuple[int, int],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the returns' points, dropped straight down onto the bench, are seen: the object stands there, so its
+    silhouette reaches down to them — the lowest ``recover_min_height_m`` of it returns like the bench does and
+    is not in the region, and without it the foot (which fixes the object's distance) would be placed too far."""
+    n = np.asarray(plane_normal, np.float64)
+    n = n / np.linalg.norm(n)
+    z = depth[vv, uu].astype(np.float64)
+    p = np.column_stack([(uu - intrinsics.cx) / intrinsics.fx * z, (vv - intrinsics.cy) / intrinsics.fy * z, z])
+    g = p - np.outer(h[vv, uu].astype(np.float64), n)
+    ok = g[:, 2] > 1e-3
+    g = g[ok]
+    fu = np.rint(intrinsics.fx * g[:, 0] / g[:, 2] + intrinsics.cx).astype(np.int64)
+    fv = np.rint(intrinsics.fy * g[:, 1] / g[:, 2] + intrinsics.cy).astype(np.int64)
+    inside = (fu >= 0) & (fu < shape[1]) & (fv >= 0) & (fv < shape[0])
+    return fv[inside], fu[inside]
+
+
+def _hull_mask(vv: np.ndarray, uu: np.ndarray, shape: tuple[int, int]) -> np.ndarray | None:
+    """The filled convex hull of pixels (qhull), or None when they are (nearly) collinear."""
+    pts = np.column_stack([uu, vv]).astype(np.float64)
+    try:
+        hull = ConvexHull(pts)
+    except QhullError:
+        return None
+    v0, v1, u0, u1 = int(vv.min()), int(vv.max()) + 1, int(uu.min()), int(uu.max()) + 1
+    gv, gu = np.mgrid[v0:v1, u0:u1]
+    cells = np.column_stack([gu.ravel(), gv.ravel()]).astype(np.float64)
+    # inside: every facet's a . x + b <= 0 (half a pixel of slack so the hull's own vertices are in)
+    inside = (cells @ hull.equations[:, :2].T + hull.equations[:, 2] <= 0.5).all(axis=1)
+    out = np.zeros(shape, bool)
+    out[v0:v1, u0:u1] = inside.reshape(v1 - v0, u1 - u0)
+    return out
+
+
+def propose_from_depth(
+    depth_m: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    plane_normal: np.ndarray,
+    plane_offset_m: float,
+    covered: np.ndarray | None,
+    cfg: VerifyConfig,
+) -> list[Proposal]:
+    """Candidate masks where the raw depth shows an object on the bench that no detection covers.
+
+    1. Returns above the plane by more than ``recover_min_height_m`` and ``recover_noise_k`` times the bench's own
+       noise at their depth (:func:`bench_noise`), and less than the tallest catalogue vessel (with the size margin), not within ``recover_gap_m`` of a pixel ``covered`` (what the kept detections hold).
+    2. Regions: those returns closed over gaps of ``recover_gap_m`` (the holes a glass wall leaves between its
+       returns), at the frame's typical depth of such returns, then labelled.
+    3. A region whose returns span less than the smallest catalogue vessel (width and height at its depth, with
+       the size margin) is sensor noise; the others become the convex hull of their returns and of where those
+       returns, dropped onto the bench, are seen (the object stands there: its lowest centimetre returns like
+       the bench and would be missing), largest first, at most ``recover_max``.
+    """
+    depth = np.asarray(depth_m, np.float32)
+    H, W = depth.shape
+    h = height_above_plane(depth, intrinsics, plane_normal, plane_offset_m)
+    r_lo, _, h_lo, h_hi = catalogue_ranges()
+    noise = bench_noise(depth, h)
+    floor = np.maximum(np.float32(cfg.recover_min_height_m), np.float32(cfg.recover_noise_k * noise) * depth * depth)
+    with np.errstate(invalid="ignore"):
+        above = (h > floor) & (h < h_hi * (1 + cfg.size_margin))
+    if covered is not None and covered.any():
+        z_cov = float(np.median(depth[covered & (depth > 0)])) if (covered & (depth > 0)).any() else 1.0
+        k = max(1, int(np.ceil(cfg.recover_gap_m * intrinsics.fx / max(z_cov, 0.1))))
+        above &= ~ndimage.maximum_filter(covered.astype(np.uint8), size=2 * k + 1).astype(bool)
+    if not above.any():
+        return []
+    z_typ = float(np.median(depth[above]))
+    k = max(1, int(np.ceil(cfg.recover_gap_m * intrinsics.fx / max(z_typ, 0.1))))
+    # closing by separable max/min filters (a square structure; binary_closing with iterations costs ~10x)
+    closed = ndimage.minimum_filter(ndimage.maximum_filter(above.astype(np.uint8), size=k), size=k).astype(bool)
+    labels, n = ndimage.label(closed)
+    if n == 0:
+        return []
+    shrink = 1 - cfg.size_margin
+    props: list[Proposal] = []
+    for idx, sl in enumerate(ndimage.find_objects(labels), start=1):
+        if sl is None:
+            continue
+        sub = (labels[sl] == idx) & above[sl]
+        vv, uu = np.nonzero(sub)
+        if len(vv) < 10:
+            continue
+        z = float(np.median(depth[sl][sub]))
+        px_per_m = intrinsics.fx / max(z, 0.1)
+        if (uu.max() - uu.min() + 1) < 2 * r_lo * shrink * px_per_m or (vv.max() - vv.min() + 1) < h_lo * shrink * px_per_m:
+            continue
+        vv, uu = vv + sl[0].start, uu + sl[1].start
+        fv, fu = _footprint_pixels(vv, uu, depth, h, intrinsics, plane_normal, (H, W))
+        hull = _hull_mask(np.concatenate([vv, fv]), np.concatenate([uu, fu]), (H, W))
+        if hull is None:
+            continue
+        if covered is not None:
+            hull &= ~covered
+        n_px = int(hull.sum())
+        if n_px == 0:
+            continue
+        missing = float((depth[hull] <= 0).mean())
+        props.append(Proposal(hull, int(len(vv)), missing, z))
+    props.sort(key=lambda p: -int(p.mask.sum()))
+    return props[: cfg.recover_max]
+
+
+@dataclass(frozen=True)
+class GlassEvidence:
+    """How the sensor saw a model's silhouette: ``n`` pixels, ``missing`` share without a return, ``behind``
+    share whose return lies more than ``recover_see_through_m`` behind the model's front surface, and
+    ``bench_missing``: the share of the bench around it without a return."""
+
+    n: int
+    missing: float
+    behind: float
+    bench_missing: float = 0.0
+
+    @property
+    def share(self) -> float:
+        """Missing or seen through beyond what the bench around it loses anyway: the share of the silhouette the
+        sensor saw as glass."""
+        return self.missing + self.behind - self.bench_missing
+
+
+def glass_evidence(
+    model: RevolutionModel, depth_m: np.ndarray, intrinsics: CameraIntrinsics, cfg: VerifyConfig,
+    mask: np.ndarray | None = None, occupied: np.ndarray | None = None,
+) -> GlassEvidence:
+    """The sensor's view of ``model`` inside its rendered silhouette (and ``mask``, when given), and of the bench
+    in a ring of ``bench_ring_m`` around it (less ``occupied``: other objects)."""
+    z_model, _ = model.render(intrinsics)
+    sil = z_model > 0
+    if mask is not None:
+        sil &= mask
+    n = int(sil.sum())
+    if n == 0:
+        return GlassEvidence(0, 0.0, 0.0, 0.0)
+    raw = depth_m[sil]
+    missing = raw <= 0
+    behind = ~missing & (raw > z_model[sil] + cfg.recover_see_through_m)
+    # the bench around it: how often the sensor loses a return there anyway (speckle grows with distance)
+    px = max(2, int(np.ceil(cfg.bench_ring_m * intrinsics.fx / max(float(np.median(z_model[sil])), 0.1))))
+    ring = ndimage.maximum_filter(sil.astype(np.uint8), size=2 * px + 1).astype(bool) & ~sil
+    if occupied is not None:
+        ring &= ~occupied
+    base = float((depth_m[ring] <= 0).mean()) if ring.any() else 0.0
+    return GlassEvidence(n, float(missing.mean()), float(behind.mean()), base)
