@@ -499,6 +499,12 @@ class Pipeline:
         pts = backproject(window, mask=sel)
         return PointCloud(pts, normals[sel].astype(np.float64), "cam"), None
 
+    def _verify_active(self, target: int | None) -> bool:
+        """Whether the consistency stage runs: on the detector's masks ('auto') or every mask ('on'), and not when a
+        target was named (the caller's indices must stay as they are)."""
+        mode = self.config.verify.mode
+        return target is None and (mode == "on" or (mode == "auto" and self.config.segmentation == "network"))
+
     def _fit_models(
         self, frame: RGBDFrame, inst: Instances, objects: list[ObjectResult], table: TablePlane | None,
         target: int | None, notes: list[str],
@@ -523,8 +529,7 @@ class Pipeline:
             return fit_object_model(mask, frame.intrinsics, table, depth_m=frame.depth_m,
                                     occluders=others if others.any() else None, cfg=cfg.shape)
 
-        mode = cfg.verify.mode
-        active = mode == "on" or (mode == "auto" and cfg.segmentation == "network")
+        active = self._verify_active(None)
         if active and target is not None:
             notes.append("a target was named: the consistency stage kept every detection as it is")
             active = False
@@ -605,7 +610,9 @@ class Pipeline:
         ]
         if table is not None and table.frame != "cam":
             raise InputError(f"table plane must be in the camera frame 'cam', got {table.frame!r}")
-        if len(inst) == 0:
+        # with nothing detected the consistency stage may still recover a vessel from the depth
+        recovering = cfg.verify.recover and self._verify_active(target)
+        if len(inst) == 0 and not recovering:
             reasons.append("no glassware detected in the frame")
         rejected: list[dict[str, Any]] = []
         if not (frame.depth_m > 0).any() and cfg.depth_stage() != "given":
@@ -623,6 +630,9 @@ class Pipeline:
                     notes.append("too little background depth to fit the table plane; table collisions not checked")
             with timer.stage("models"):
                 inst, objects, rejected = self._fit_models(frame, inst, objects, table, target, notes)
+            if len(inst) == 0:
+                reasons.append("no glassware detected in the frame" + (
+                    "; none was kept by the consistency stage or recovered from the depth" if recovering else ""))
         with timer.stage("depth"):
             depth, source_map = self._complete(frame, inst, depth_m, notes, objects)
         if not (depth > 0).any() and not reasons:

@@ -61,9 +61,14 @@ def height_above_plane(
 
 
 def bench_noise(depth_m: np.ndarray, height_m: np.ndarray, band_m: float = 0.03) -> float:
-    """The bench's height noise as ``sigma(z) = a z**2`` (a stereo sensor's depth error grows with the square of the
-    distance): ``a`` in 1/m, a robust (MAD) fit over the returns within ``band_m`` of the plane; 0 when there are
-    too few. Estimated on each frame, so a noisier sensor or a farther bench raises the cut by itself."""
+    """The bench's height noise as ``sigma_h(z) = a z``: ``a`` (dimensionless), a robust (MAD) fit over the returns
+    within ``band_m`` of the plane; 0 when there are too few.
+
+    Why linear: a stereo sensor's depth error grows as ``z**2``, and a depth error moves a bench point off the
+    plane by that error times ``|n . ray|``, which on the plane is ``offset / z``. Estimated on each frame, so a
+    noisier sensor or a farther bench raises the cut by itself (Tracebot D435 frames: a = 0.004, i.e. 2 mm of
+    height noise at 0.5 m).
+    """
     with np.errstate(invalid="ignore"):
         near = np.isfinite(height_m) & (np.abs(height_m) < band_m) & (depth_m > 0)
     if near.sum() < 100:
@@ -71,7 +76,37 @@ def bench_noise(depth_m: np.ndarray, height_m: np.ndarray, band_m: float = 0.03)
     step = max(1, int(near.sum()) // 50000)
     z = depth_m[near][::step].astype(np.float64)
     r = height_m[near][::step].astype(np.float64)
-    return float(1.4826 * np.median(np.abs(r - np.median(r)) / (z * z)))
+    return float(1.4826 * np.median(np.abs(r - np.median(r)) / z))
+
+
+def bench_missing_share(
+    depth_m: np.ndarray, intrinsics: CameraIntrinsics, plane: tuple[np.ndarray, float], at_depth_m: float,
+    exclude: np.ndarray | None, cfg: VerifyConfig, band_m: float = 0.1,
+) -> float:
+    """How often the sensor loses a return on the bench at about ``at_depth_m``: the share of pixels without one
+    among those whose rays meet the bench plane within ``band_m`` of that depth, outside ``exclude`` (objects)
+    grown by ``recover_gap_m``. The bench's speckle grows with distance; a region is glass only when it loses
+    clearly more than that."""
+    H, W = depth_m.shape
+    step = max(1, int(np.sqrt(H * W / 60000)))  # a regular subsample: ~60k pixels are plenty for a share
+    vv, uu = np.mgrid[0:H:step, 0:W:step]
+    vv, uu = vv.ravel(), uu.ravel()
+    n = np.asarray(plane[0], np.float64)
+    n = n / np.linalg.norm(n)
+    down = (uu - intrinsics.cx) / intrinsics.fx * n[0] + (vv - intrinsics.cy) / intrinsics.fy * n[1] + n[2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(down < -1e-9, -plane[1] / down, np.inf)
+    sel = np.abs(t - at_depth_m) <= band_m
+    if exclude is not None and exclude.any():
+        k = max(1, int(np.ceil(cfg.recover_gap_m * intrinsics.fx / max(at_depth_m, 0.1))))
+        grown = ndimage.maximum_filter(exclude.astype(np.uint8), size=2 * k + 1).astype(bool)
+        sel &= ~grown[vv, uu]
+    d = depth_m[vv[sel], uu[sel]]
+    # a return far off the plane there is something else standing on the bench, not the bench
+    on = (d <= 0) | (np.abs(d - t[sel]) <= max(cfg.bench_tol_m, 0.0))
+    if on.sum() < 50:
+        return 0.0
+    return float((d[on] <= 0).mean())
 
 
 def _footprint_pixels(
@@ -135,7 +170,7 @@ def propose_from_depth(
     h = height_above_plane(depth, intrinsics, plane_normal, plane_offset_m)
     r_lo, _, h_lo, h_hi = catalogue_ranges()
     noise = bench_noise(depth, h)
-    floor = np.maximum(np.float32(cfg.recover_min_height_m), np.float32(cfg.recover_noise_k * noise) * depth * depth)
+    floor = np.maximum(np.float32(cfg.recover_min_height_m), np.float32(cfg.recover_noise_k * noise) * depth)
     with np.errstate(invalid="ignore"):
         above = (h > floor) & (h < h_hi * (1 + cfg.size_margin))
     if covered is not None and covered.any():
@@ -183,7 +218,9 @@ def propose_from_depth(
 @dataclass(frozen=True)
 class GlassEvidence:
     """How the sensor saw a model's silhouette: ``n`` pixels, ``missing`` share without a return, ``behind``
-    share whose return lies more than ``recover_see_through_m`` behind the model's front surface, and
+    share whose return lies more than ``recover_see_through_m`` beyond the model's back and on the bench (seen
+    *through* it to the bench behind: no opaque object returns from there; an open cup's inside returns between
+    its front and back; with no plane given, any return beyond the back counts), and
     ``bench_missing``: the share of the bench around it without a return."""
 
     n: int
@@ -201,6 +238,7 @@ class GlassEvidence:
 def glass_evidence(
     model: RevolutionModel, depth_m: np.ndarray, intrinsics: CameraIntrinsics, cfg: VerifyConfig,
     mask: np.ndarray | None = None, occupied: np.ndarray | None = None,
+    plane: tuple[np.ndarray, float] | None = None,
 ) -> GlassEvidence:
     """The sensor's view of ``model`` inside its rendered silhouette (and ``mask``, when given), and of the bench
     in a ring of ``bench_ring_m`` around it (less ``occupied``: other objects)."""
@@ -213,11 +251,21 @@ def glass_evidence(
         return GlassEvidence(0, 0.0, 0.0, 0.0)
     raw = depth_m[sil]
     missing = raw <= 0
-    behind = ~missing & (raw > z_model[sil] + cfg.recover_see_through_m)
-    # the bench around it: how often the sensor loses a return there anyway (speckle grows with distance)
-    px = max(2, int(np.ceil(cfg.bench_ring_m * intrinsics.fx / max(float(np.median(z_model[sil])), 0.1))))
-    ring = ndimage.maximum_filter(sil.astype(np.uint8), size=2 * px + 1).astype(bool) & ~sil
-    if occupied is not None:
-        ring &= ~occupied
-    base = float((depth_m[ring] <= 0).mean()) if ring.any() else 0.0
+    vv, uu = np.nonzero(sil)
+    rays = np.column_stack([(uu - intrinsics.cx) / intrinsics.fx, (vv - intrinsics.cy) / intrinsics.fy,
+                            np.ones(len(uu))])
+    seg_t, t_bottom, t_top = model.segment_hits(rays)
+    hits = np.column_stack([seg_t, t_bottom, t_top])
+    back = np.where(np.isfinite(hits), hits, -np.inf).max(axis=1)  # where each ray leaves the solid
+    back = np.where(np.isfinite(back), back, z_model[sil])
+    behind = ~missing & (raw > back + cfg.recover_see_through_m)
+    if plane is not None:
+        # seen through to the bench behind it: a return beyond the back that is not on the bench is something
+        # else behind the model (a wall a misplaced model stands in front of), not evidence of glass
+        n = np.asarray(plane[0], np.float64)
+        n = n / np.linalg.norm(n)
+        h = (rays @ n) * raw + plane[1]
+        behind &= np.abs(h) <= cfg.bench_tol_m
+    base = bench_missing_share(depth_m, intrinsics, plane, float(np.median(z_model[sil])), occupied | sil
+                               if occupied is not None else sil, cfg) if plane is not None else 0.0
     return GlassEvidence(n, float(missing.mean()), float(behind.mean()), base)

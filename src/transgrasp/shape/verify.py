@@ -116,7 +116,7 @@ class VerifyConfig:
     within a few mm)."""
     recover_noise_k: float = 4.0
     """... and more than this many times the bench's own height noise at that depth (estimated on each frame as
-    ``a z**2``, :func:`transgrasp.shape.recover.bench_noise`)."""
+    ``a z``, :func:`transgrasp.shape.recover.bench_noise`)."""
     recover_gap_m: float = 0.01
     """Returns of one object closer than this (at their depth) form one region: a glass wall leaves holes between
     its returns."""
@@ -124,7 +124,7 @@ class VerifyConfig:
     """At most this many proposals per frame (largest first): each costs a model fit."""
     recover_see_through_m: float = 0.005
     """A return this far behind a proposal's model surface was seen through it."""
-    recover_min_glass_share: float = 0.25
+    recover_min_glass_share: float = 0.10
     """A proposal is kept only when at least this share of its model's silhouette has no return or a
     seen-through one, beyond the share of the bench around it without a return (an opaque object returns most
     of its pixels on its surface, and the detector ignores it on purpose; a bump of sensor noise on a far bench
