@@ -33,6 +33,7 @@ __all__ = [
     "WEIGHTS_NAME",
     "checkpoint_dirs",
     "describe_mismatch",
+    "expand_input_channels",
     "latest_checkpoint",
     "load_state",
     "load_weights",
@@ -122,17 +123,59 @@ def describe_mismatch(
     return lines
 
 
-def load_weights(model: nn.Module, path_or_state: str | Path | Mapping[str, torch.Tensor], what: str = "") -> None:
+def expand_input_channels(weight: torch.Tensor, channels: int) -> torch.Tensor:
+    """A conv weight ``(out, in, kh, kw)`` widened to ``channels`` input channels, the new ones zero.
+
+    The first ``in`` input channels keep their weights, so a network whose first conv is widened this way
+    computes exactly what it did before, whatever the extra input channels hold (they start with no say).
+
+    Raises:
+        CheckpointError: not a 4-D weight, or ``channels`` fewer than it already has.
+    """
+    if weight.dim() != 4 or channels < weight.shape[1]:
+        raise CheckpointError(
+            f"cannot widen a weight of shape {tuple(weight.shape)} to {channels} input channels "
+            "(expected a conv weight (out, in, kh, kw) with in <= the new count)"
+        )
+    extra = weight.new_zeros((weight.shape[0], channels - weight.shape[1], *weight.shape[2:]))
+    return torch.cat([weight, extra], dim=1)
+
+
+def _widened(
+    state: dict[str, torch.Tensor], expected: Mapping[str, torch.Tensor], widen: tuple[str, ...]
+) -> dict[str, torch.Tensor]:
+    """``state`` with each ``widen`` key that differs from the model's only by fewer input channels widened."""
+    for key in widen:
+        if key not in state or key not in expected:
+            continue
+        have, want = tuple(state[key].shape), tuple(expected[key].shape)
+        if have != want and len(have) == len(want) == 4 and have[0] == want[0] and have[2:] == want[2:] \
+                and have[1] < want[1]:
+            state[key] = expand_input_channels(state[key], want[1])
+    return state
+
+
+def load_weights(
+    model: nn.Module,
+    path_or_state: str | Path | Mapping[str, torch.Tensor],
+    what: str = "",
+    widen: tuple[str, ...] = (),
+) -> None:
     """Load weights into ``model`` strictly; a mismatch raises :class:`CheckpointError` naming the keys.
 
     Args:
         model: the module (DDP-wrapped is fine).
         path_or_state: a weights file (see :func:`read_weights`) or a state dict.
         what: a phrase for the message, e.g. ``"the lite full detector"``.
+        widen: names of conv weights that may hold fewer input channels in the file than in the model
+            (e.g. an RGB detector's first conv loaded into its RGB-D variant): those are widened with zero
+            weights (:func:`expand_input_channels`). Only the input-channel dimension may differ, and only
+            upward; every other mismatch, of these keys or any other, still raises.
     """
     state = read_weights(path_or_state) if isinstance(path_or_state, (str, Path)) else dict(path_or_state)
     target = unwrap(model)
     expected = target.state_dict()
+    state = _widened(state, expected, tuple(widen))
     problems = describe_mismatch(expected, state)
     if problems:
         src = str(path_or_state) if isinstance(path_or_state, (str, Path)) else "the given state dict"

@@ -9,7 +9,10 @@ from transgrasp.perception.data import AugmentConfig, augment_example, example_f
 
 
 def _no_colour(**kw) -> AugmentConfig:
-    return AugmentConfig(brightness=0.0, contrast=0.0, saturation=0.0, **kw)
+    """Geometry only: colour jitter and the photometric steps (white balance, blur, noise, JPEG) off, so pixel
+    values stay the image's own and the tests below can compare them exactly."""
+    return AugmentConfig(brightness=0.0, contrast=0.0, saturation=0.0, white_balance_prob=0.0, blur_prob=0.0,
+                         noise_prob=0.0, jpeg_prob=0.0, **kw)
 
 
 def test_geometric_augmentation_moves_masks_with_the_image():

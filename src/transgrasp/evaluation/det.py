@@ -18,7 +18,7 @@ from torch import nn
 from transgrasp.core.errors import InputError
 from transgrasp.core.instances import Instances
 from transgrasp.perception.config import DetModelConfig
-from transgrasp.perception.data import image_to_tensor
+from transgrasp.perception.data import model_input
 from transgrasp.perception.inference import detections_to_instances
 
 __all__ = ["TABLE_KEYS", "evaluate_detector", "gt_view", "predict_dataset"]
@@ -54,10 +54,20 @@ def _kept_indices(sample: Any, label_mode: str) -> np.ndarray:
 def predict_dataset(
     model: nn.Module, samples: Sequence[Any], cfg: DetModelConfig, device: torch.device, progress: Any = None
 ) -> list[Instances]:
-    """Run an eval-mode detector on every sample's RGB, one image at a time."""
+    """Run an eval-mode detector on every sample, one image at a time.
+
+    An RGB-D detector (``cfg.input_channels == "rgbd"``) gets each sample's raw sensor depth
+    (``depth_raw_m``) and intrinsics; a sample without them raises :class:`InputError`.
+    """
     out = []
     for s in samples:
-        img = image_to_tensor(s.rgb).to(device)
+        depth, K = getattr(s, "depth_raw_m", None), getattr(s, "intrinsics", None)
+        if cfg.input_channels == "rgbd" and (depth is None or K is None):
+            raise InputError(
+                f"sample {getattr(s, 'sample_id', '?')!r} has no raw depth or intrinsics, but the detector is the "
+                "RGB-D variant (model.input_channels=rgbd); evaluate it on an RGB-D dataset"
+            )
+        img = model_input(s.rgb, depth, K, cfg.input_channels).to(device)
         pred = model([img])[0]
         out.append(detections_to_instances(pred, s.image_size, cfg.score_threshold, cfg.mask_threshold))
         if progress is not None:

@@ -1,7 +1,8 @@
 """Typed configuration of TransGraspNet-Det (Mask R-CNN + E-CBAM + Edge Branch).
 
 The four ablation variants of the paper's Table I switch parts through
-``attention.enabled`` and ``edge.enabled``; :data:`VARIANTS` names them.
+``attention.enabled`` and ``edge.enabled``; :data:`VARIANTS` names them. ``input_channels`` picks
+the RGB detector of the paper (the default) or its RGB-D variant (:data:`INPUT_CHANNELS`).
 """
 
 from __future__ import annotations
@@ -13,11 +14,13 @@ from typing import Literal
 from transgrasp.core.errors import InputError
 
 __all__ = [
+    "INPUT_CHANNELS",
     "VARIANTS",
     "AttentionConfig",
     "BackboneConfig",
     "DetModelConfig",
     "EdgeConfig",
+    "num_input_channels",
     "resolve_model_config",
     "variant_name",
     "with_variant",
@@ -76,6 +79,11 @@ class DetModelConfig:
 
     num_classes: int = 2
     """Classes including background (2 = background + transparent object)."""
+    input_channels: Literal["rgb", "rgbd"] = "rgb"
+    """What the network sees: ``rgb`` (the paper's detector, the default) or ``rgbd`` = RGB plus three channels
+    from the raw sensor depth (:func:`transgrasp.perception.data.depth_channels`: scaled depth, validity, height
+    above the dominant plane). A D435 loses or sees through most glass pixels, so raw depth marks where glass is.
+    An ``rgbd`` model needs the raw depth and intrinsics of every image, in training and at inference."""
     min_size: int = 800
     """Images are resized so their short side is ``min_size`` pixels (capped by ``max_size``)."""
     max_size: int = 1333
@@ -118,6 +126,20 @@ class DetModelConfig:
     """Mask probability at or above which a pixel belongs to an instance."""
 
 
+INPUT_CHANNELS: dict[str, int] = {"rgb": 3, "rgbd": 6}
+"""``DetModelConfig.input_channels`` -> channels of the network's input tensor."""
+
+
+def num_input_channels(cfg: DetModelConfig) -> int:
+    """Channels of the image tensors ``cfg``'s network takes (3 for ``rgb``, 6 for ``rgbd``)."""
+    try:
+        return INPUT_CHANNELS[cfg.input_channels]
+    except KeyError:
+        raise InputError(
+            f"model.input_channels must be one of {sorted(INPUT_CHANNELS)}, got {cfg.input_channels!r}"
+        ) from None
+
+
 VARIANTS: dict[str, tuple[bool, bool]] = {
     "baseline": (False, False),
     "attention": (True, False),
@@ -147,10 +169,18 @@ def with_variant(cfg: DetModelConfig, variant: str) -> DetModelConfig:
 
 def resolve_model_config(cfg: DetModelConfig, has_backbone_weights: bool = False) -> DetModelConfig:
     """Validate ``cfg`` and resolve ``backbone.norm="auto"`` (so the saved config rebuilds the same network)."""
+    if cfg.input_channels not in INPUT_CHANNELS:
+        raise InputError(f"model.input_channels must be one of {sorted(INPUT_CHANNELS)}, got {cfg.input_channels!r}")
     if cfg.num_classes < 2:
         raise InputError(f"model.num_classes must be >= 2 (background + at least one class), got {cfg.num_classes}")
     if not 0 <= cfg.backbone.trainable_layers <= 5:
         raise InputError(f"model.backbone.trainable_layers must be in 0..5, got {cfg.backbone.trainable_layers}")
+    if cfg.input_channels == "rgbd" and cfg.backbone.trainable_layers < 5:
+        raise InputError(
+            "model.input_channels=rgbd needs model.backbone.trainable_layers=5: the depth channels enter through "
+            f"the stem conv, which trainable_layers={cfg.backbone.trainable_layers} freezes (its depth weights "
+            "would stay at their initial values)"
+        )
     layers = cfg.backbone.returned_layers
     if not layers or list(layers) != sorted(set(layers)) or not set(layers) <= {1, 2, 3, 4}:
         raise InputError(f"model.backbone.returned_layers must be increasing stages from 1..4, got {list(layers)}")

@@ -1,4 +1,5 @@
-"""Inference: RGB image in, :class:`~transgrasp.core.instances.Instances` (masks, boxes, edge map) out."""
+"""Inference: RGB image (plus raw depth for the RGB-D variant) in, :class:`~transgrasp.core.instances.Instances`
+(masks, boxes, edge map) out."""
 
 from __future__ import annotations
 
@@ -11,11 +12,12 @@ import torch
 
 from transgrasp.assets import DET_LITE
 from transgrasp.checkpoint import CONFIG_NAME, load_weights, resolve_weights_path
+from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.config import from_dict
 from transgrasp.core.errors import CheckpointError, InputError
 from transgrasp.core.instances import Instances
 from transgrasp.perception.config import DetModelConfig
-from transgrasp.perception.data import image_to_tensor
+from transgrasp.perception.data import model_input
 from transgrasp.perception.model import TransGraspNetDet, build_detector
 
 __all__ = ["SHIPPED_WEIGHTS", "Segmenter", "config_beside", "detections_to_instances", "load_model_config"]
@@ -78,6 +80,9 @@ class Segmenter:
 
     >>> seg = Segmenter.from_pretrained("runs/det_lite")     # doctest: +SKIP
     >>> inst = seg(rgb)                                     # (H, W, 3) uint8 -> Instances at (H, W)
+
+    An RGB-D detector (``config.input_channels == "rgbd"``, :attr:`wants_depth`) also needs each image's raw
+    sensor depth and intrinsics: ``seg(rgb, frame.depth_m, frame.intrinsics)``; an RGB one ignores them.
     """
 
     def __init__(self, model: TransGraspNetDet, config: DetModelConfig, device: str | torch.device = "cpu"):
@@ -109,11 +114,42 @@ class Segmenter:
         load_weights(model, weights, what=f"the detector built from {config_beside(weights)}")
         return cls(model, config, device)
 
+    @property
+    def wants_depth(self) -> bool:
+        """True for an RGB-D detector: every call needs the raw depth and intrinsics beside the RGB."""
+        return self.config.input_channels == "rgbd"
+
     @torch.no_grad()
-    def predict(self, images: Sequence[np.ndarray]) -> list[Instances]:
-        """Instances for each (H, W, 3) uint8 RGB image (sizes may differ; outputs are at each input's size)."""
+    def predict(
+        self,
+        images: Sequence[np.ndarray],
+        depths: Sequence[np.ndarray] | None = None,
+        intrinsics: Sequence[CameraIntrinsics | np.ndarray] | None = None,
+    ) -> list[Instances]:
+        """Instances for each (H, W, 3) uint8 RGB image (sizes may differ; outputs are at each input's size).
+
+        Args:
+            images: the RGB images.
+            depths: for an RGB-D detector (:attr:`wants_depth`), each image's raw sensor depth (H, W) in
+                metres, 0 = missing; ignored by an RGB detector.
+            intrinsics: each depth's :class:`~transgrasp.core.camera.CameraIntrinsics` (or 3x3 matrix).
+
+        Raises:
+            InputError: not (H, W, 3) images; an RGB-D detector without depth or intrinsics for each image.
+        """
         if len(images) == 0:
             return []
+        if self.wants_depth:
+            if depths is None or intrinsics is None:
+                raise InputError(
+                    "this detector is the RGB-D variant (model.input_channels=rgbd): pass the raw depth and "
+                    "intrinsics, predict(images, depths=[frame.depth_m], intrinsics=[frame.intrinsics]) or "
+                    "segmenter(rgb, frame.depth_m, frame.intrinsics)"
+                )
+            if len(depths) != len(images) or len(intrinsics) != len(images):
+                raise InputError(
+                    f"{len(images)} images but {len(depths)} depths and {len(intrinsics)} intrinsics; give one each"
+                )
         tensors = []
         for i, rgb in enumerate(images):
             arr = np.asarray(rgb)
@@ -122,7 +158,9 @@ class Segmenter:
                     f"image {i} has shape {arr.shape}; the detector needs (H, W, 3) RGB "
                     "(drop alpha with rgb[..., :3], stack grey images to 3 channels)"
                 )
-            tensors.append(image_to_tensor(arr).to(self.device))
+            depth = depths[i] if self.wants_depth and depths is not None else None
+            K = intrinsics[i] if self.wants_depth and intrinsics is not None else None
+            tensors.append(model_input(arr, depth, K, self.config.input_channels).to(self.device))
         preds: list[dict[str, Any]] = self.model(tensors)
         cfg = self.config
         return [
@@ -130,5 +168,10 @@ class Segmenter:
             for p, t in zip(preds, tensors)
         ]
 
-    def __call__(self, rgb: np.ndarray) -> Instances:
-        return self.predict([rgb])[0]
+    def __call__(
+        self, rgb: np.ndarray, depth_m: np.ndarray | None = None, K: CameraIntrinsics | np.ndarray | None = None
+    ) -> Instances:
+        """Instances of one image; ``depth_m`` and ``K`` are needed by an RGB-D detector, ignored otherwise."""
+        if depth_m is None or K is None:
+            return self.predict([rgb])[0]
+        return self.predict([rgb], [depth_m], [K])[0]

@@ -17,6 +17,7 @@ import torch
 from torch import nn
 
 from transgrasp.core.config import load_layered
+from transgrasp.core.errors import InputError
 from transgrasp.evaluation.det import gt_view, predict_dataset
 from transgrasp.perception.config import DetModelConfig, resolve_model_config
 from transgrasp.perception.data import (
@@ -26,7 +27,7 @@ from transgrasp.perception.data import (
     example_from_sample,
     example_to_tensors,
 )
-from transgrasp.perception.model import build_detector
+from transgrasp.perception.model import CONV1_KEY, build_detector
 from transgrasp.training.config import TrainConfig
 from transgrasp.training.loop import MapDataset, Task
 
@@ -87,6 +88,8 @@ class DetTask(Task):
         self.train_data = train_data
         self.val_data = val_data
         self.backbone_weights = backbone_weights
+        # an RGB-D detector may start from RGB weights (--init): its stem conv is widened with zero weights
+        self.init_widen = (CONV1_KEY,) if self.config.model.input_channels == "rgbd" else ()
 
     def build_model(self) -> nn.Module:
         return build_detector(self.config.model, backbone_weights=self.backbone_weights)
@@ -103,10 +106,18 @@ class DetTask(Task):
         return self.val_data
 
     def augment(self, sample: Any, rng: np.random.Generator) -> DetExample:
+        if self.config.model.input_channels == "rgbd" and (
+            getattr(sample, "depth_raw_m", None) is None or getattr(sample, "intrinsics", None) is None
+        ):
+            raise InputError(
+                f"sample {getattr(sample, 'sample_id', '?')!r} has no raw depth or intrinsics, but "
+                "model.input_channels=rgbd trains on them; use an RGB-D dataset (our synthetic format, ClearGrasp, "
+                "TransCG, ...) or model.input_channels=rgb"
+            )
         return augment_example(example_from_sample(sample, self.config.data.label_mode), self.config.data.augment, rng)
 
     def collate(self, samples: list[DetExample]) -> tuple[list[torch.Tensor], list[dict[str, torch.Tensor]]]:
-        pairs = [example_to_tensors(s) for s in samples]
+        pairs = [example_to_tensors(s, self.config.model.input_channels) for s in samples]
         return [p[0] for p in pairs], [p[1] for p in pairs]
 
     def loss(self, model: nn.Module, batch: Any) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:

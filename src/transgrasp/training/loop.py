@@ -103,6 +103,9 @@ class Task(abc.ABC):
     """Short name used in messages and the progress bar (``det``, ``depth``)."""
     find_unused_parameters: bool = False
     """Passed to DDP: set True if some parameters get no gradient in a step."""
+    init_widen: tuple[str, ...] = ()
+    """Conv weights that ``init_weights`` may hold with fewer input channels than the model (widened with
+    zero weights, :func:`~transgrasp.checkpoint.load_weights`); e.g. the RGB-D detector's stem from RGB weights."""
 
     @abc.abstractmethod
     def build_model(self) -> nn.Module:
@@ -327,7 +330,8 @@ def fit(
         run_config: the full resolved run config to save as ``config.yaml`` (default: ``{"train": cfg}``).
         resume: continue from the latest checkpoint in ``out_dir`` (weights, optimiser, step, RNG).
         init_weights: weights to start from (file or run folder), e.g. the pre-training run of a
-            two-stage protocol; the optimiser and step start fresh. Ignored when resuming.
+            two-stage protocol; the optimiser and step start fresh. Ignored when resuming. Only the
+            task's :attr:`Task.init_widen` weights may differ (fewer input channels, zero-filled).
         progress: show the rich progress bar (rank 0 only).
         stop_after_steps: stop (with a checkpoint) once this many total steps are done, as if
             interrupted; 0 = run to the end.
@@ -384,7 +388,7 @@ def fit(
         if torch.cuda.is_available() and "cuda_rng" in state and device.type == "cuda":
             torch.cuda.set_rng_state(state["cuda_rng"], device)
     elif init_weights is not None:
-        load_weights(model, resolve_weights_path(init_weights), what=f"the {task.name} model")
+        load_weights(model, resolve_weights_path(init_weights), what=f"the {task.name} model", widen=task.init_widen)
 
     train_model: nn.Module = model
     if dist_info.world_size > 1:
