@@ -1,9 +1,13 @@
-"""Tiny detector configs and generated datasets (bright ellipses on noise) shared by the perception tests."""
+"""Tiny detector configs and generated datasets (bright ellipses on noise, optionally with raw depth of a tilted
+bench) shared by the perception tests."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
+from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.datasets.sample import Sample
 from transgrasp.perception.config import BackboneConfig, DetModelConfig, EdgeConfig
 
@@ -65,3 +69,35 @@ def ellipse_sample(seed: int, size: int = 64, n_objects: int = 2, opaque_distrac
         label_names=("beaker",) * n,
         transparent=np.array(transparent, dtype=bool),
     )
+
+
+TOY_K = CameraIntrinsics(60.0, 60.0, 31.5, 31.5, 64, 64)
+"""Intrinsics of the 64x64 toy images."""
+
+
+def plane_depth(K: CameraIntrinsics, normal, offset_m: float, height_m: float = 0.0) -> np.ndarray:
+    """Depth (H, W) float32 of the surface ``height_m`` above the plane ``normal . p + offset_m = 0``.
+
+    ``normal`` is unit and points toward the camera (``offset_m`` > 0 is the camera's height above the plane);
+    a pixel's ray ``r = ((u - cx) / fx, (v - cy) / fy, 1)`` meets ``normal . (z r) + offset_m = height_m`` at
+    ``z = (height_m - offset_m) / (normal . r)``.
+    """
+    n = np.asarray(normal, dtype=np.float64)
+    n = n / np.linalg.norm(n)
+    v, u = np.mgrid[0 : K.height, 0 : K.width].astype(np.float64)
+    rays = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], axis=-1)
+    return ((height_m - offset_m) / (rays @ n)).astype(np.float32)
+
+
+TOY_NORMAL = (0.0, -0.4, -1.0)
+"""The toy bench's up direction in the camera frame: tilted toward the camera, which looks down at it."""
+
+
+def rgbd_sample(seed: int, size: int = 64, n_objects: int = 2) -> Sample:
+    """:func:`ellipse_sample` with the raw depth a D435 gives: the tilted bench 0.6 m away, glass pixels missing."""
+    s = ellipse_sample(seed, size=size, n_objects=n_objects)
+    K = TOY_K if size == 64 else TOY_K.scaled(size, size)
+    depth = plane_depth(K, TOY_NORMAL, 0.6)
+    if len(s.masks):
+        depth[s.masks.any(0)] = 0.0
+    return dataclasses.replace(s, depth_raw_m=depth, depth_gt_m=plane_depth(K, TOY_NORMAL, 0.6), intrinsics=K)
