@@ -71,6 +71,19 @@ def test_depth_channels_of_a_tilted_bench_with_a_box_and_a_hole():
     assert np.allclose(depth_channels(far, K)[2][box], 1.0)
 
 
+def test_plane_fit_subsamples_large_images_and_survives_a_grid_aliased_mask():
+    """A large image is fitted on a pixel grid; valid pixels only in odd columns dodge that grid (the fit then
+    strides over all of them): the bench is found either way."""
+    K = CameraIntrinsics(300.0, 300.0, 199.5, 149.5, 400, 300)
+    depth = plane_depth(K, TOY_NORMAL, 0.6)
+    assert np.abs(depth_channels(depth, K)[2]).max() < 1e-3
+    odd = depth.copy()
+    odd[:, ::2] = 0.0
+    odd[150:] = 0.0  # 30000 valid pixels, grid step 2: the grid sees only even columns, all missing
+    ch = depth_channels(odd, K)
+    assert ch[1].sum() == 150 * 200 and np.abs(ch[2][odd > 0]).max() < 1e-3
+
+
 def test_height_channel_is_zero_without_a_plane_fit():
     """Too few valid pixels, or only collinear ones (one image row): no plane, so no height (all 0)."""
     K = CameraIntrinsics(80.0, 80.0, 39.5, 29.5, 80, 60)

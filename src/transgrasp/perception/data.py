@@ -48,8 +48,8 @@ PLANE_MIN_PIXELS = 200
 """Fewer valid depth pixels than this: no plane is fitted and the height channel is all 0."""
 PLANE_THRESHOLD_M = 0.01
 """RANSAC inlier distance of the dominant-plane fit (sensor noise at a metre is several millimetres)."""
-PLANE_MAX_POINTS = 20000
-"""The plane is fitted on at most this many valid pixels (a fixed stride over them, so it is deterministic)."""
+PLANE_MAX_POINTS = 5000
+"""The plane is fitted on about this many valid pixels (a regular pixel grid over them, so it is deterministic)."""
 
 
 class DetExample(NamedTuple):
@@ -299,18 +299,27 @@ def depth_channels(depth_m: np.ndarray, K: CameraIntrinsics | np.ndarray) -> np.
     n_valid = int(valid.sum())
     if n_valid < PLANE_MIN_PIXELS:
         return out
-    vs, us = np.nonzero(valid)
+    step = max(1, int(np.sqrt(n_valid / PLANE_MAX_POINTS)))  # a regular pixel grid keeps about that many
+    vs, us = np.nonzero(valid[::step, ::step])
+    vs, us = vs * step, us * step
+    if len(vs) < PLANE_MIN_PIXELS:  # valid pixels that dodge the grid: a stride over all of them instead
+        vs, us = np.nonzero(valid)
+        stride = -(-n_valid // PLANE_MAX_POINTS)
+        vs, us = vs[::stride], us[::stride]
     z = depth[vs, us].astype(np.float64)
     pts = np.stack([(us - intr.cx) * z / intr.fx, (vs - intr.cy) * z / intr.fy, z], axis=-1)
-    stride = -(-n_valid // PLANE_MAX_POINTS)
     try:
-        normal, offset, _ = fit_plane_ransac(pts[::stride], threshold_m=PLANE_THRESHOLD_M, seed=0)
+        normal, offset, _ = fit_plane_ransac(pts, threshold_m=PLANE_THRESHOLD_M, seed=0)
     except InputError:  # collinear points (a single row of depth): no plane, no height
         return out
     if offset < 0:  # height(p) = normal . p + offset > 0 on the camera's side (the camera is at the origin)
         normal, offset = -normal, -offset
-    height = pts @ normal + offset
-    out[2, vs, us] = np.clip(height / HEIGHT_SCALE_M, -1.0, 1.0)
+    # p = z r with r = ((u - cx) / fx, (v - cy) / fy, 1), so height = z (normal . r) + offset, separable in u and v
+    cols = normal[0] * (np.arange(W) - intr.cx) / intr.fx
+    rows = normal[1] * (np.arange(H) - intr.cy) / intr.fy + normal[2]
+    ray = (rows[:, None] + cols[None, :]).astype(np.float32)
+    height = depth * ray + np.float32(offset)
+    out[2] = np.where(valid, np.clip(height / np.float32(HEIGHT_SCALE_M), -1.0, 1.0), 0.0)
     return out
 
 
