@@ -309,8 +309,10 @@ def test_rgbd_training_from_rgb_weights_runs(tmp_path):
     assert seg.wants_depth and seg.model.backbone.body.body.conv1.weight[:, 3:].abs().sum() > 0  # it learned
 
 
-def test_rgbd_config_and_cli_train_from_rgb_run(tmp_path, capsys):
+def test_rgbd_config_and_cli_train_from_rgb_run(tmp_path, capsys, monkeypatch):
     import yaml
+
+    monkeypatch.setenv("COLUMNS", "200")  # rich wraps the table to the terminal width
 
     from transgrasp.cli import main
     from transgrasp.core.config import to_dict
@@ -340,7 +342,9 @@ def test_rgbd_config_and_cli_train_from_rgb_run(tmp_path, capsys):
                  "--init", str(tmp_path / "r1"), "--out", str(tmp_path / "r2"), "--set", "train.max_steps=2",
                  *common]) == 0
     assert "2/2 steps" in capsys.readouterr().out
-    assert main(["eval", "det", "--weights", str(tmp_path / "r2"), "--data", str(tmp_path / "data"),
-                 "--out", str(tmp_path / "t.json")]) == 0
-    row = next(iter(json.loads((tmp_path / "t.json").read_text()).values()))
-    assert all(0.0 <= v <= 100.0 for v in row.values())
+    assert main(["eval", "det", "--weights", str(tmp_path / "r1"), str(tmp_path / "r2"), "--data",
+                 str(tmp_path / "data"), "--out", str(tmp_path / "t.json")]) == 0
+    assert "Ours (full method) RGB-D" in capsys.readouterr().out
+    table = json.loads((tmp_path / "t.json").read_text())
+    assert set(table) == {"full", "full+rgbd"}
+    assert all(0.0 <= v <= 100.0 for row in table.values() for v in row.values())

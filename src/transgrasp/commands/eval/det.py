@@ -22,7 +22,8 @@ def register(sub: Any) -> None:
         description=(
             "Evaluate one or more trained detectors (run folders from `transgrasp train det`, e.g. the four "
             "Table I variants) on a dataset with instance masks. Prints a Table-I-style table and writes "
-            '{variant: {"ap_box", "ap_mask", "boundary_iou_ap", "boundary_f"}} in percent. Without --weights '
+            '{variant: {"ap_box", "ap_mask", "boundary_iou_ap", "boundary_f"}} in percent (an RGB-D detector, '
+            'model.input_channels=rgbd, is "<variant>+rgbd" and gets each image\'s raw depth). Without --weights '
             "the detector shipped with the package is evaluated."
         ),
     )
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
             samples_ds = split_dataset(dataset, data_cfg.val_fraction, data_cfg.split_seed)[1]
         n = len(samples_ds) if args.max_images <= 0 else min(args.max_images, len(samples_ds))
         samples = [samples_ds[i] for i in range(n)]
-        name = variant_name(seg.config)
+        name = variant_name(seg.config) + ("+rgbd" if seg.wants_depth else "")  # the RGB-D input variant
         key = name if name not in results else f"{name}:{Path(weights).name if weights else 'shipped'}"
         with Progress(console=console, transient=True) as bar:
             job = bar.add_task(f"eval det {key}", total=n)
@@ -100,7 +101,9 @@ def run(args: argparse.Namespace) -> int:
                 cell += f" ({row[k] - base[k]:+.1f})"
             cells.append(cell)
         att, edge = flags[key]
-        method = _METHODS.get(key.split(":")[0], key) + (f" [{key.split(':', 1)[1]}]" if ":" in key else "")
+        variant = key.split(":")[0]
+        method = _METHODS.get(variant.removesuffix("+rgbd"), variant) + (" RGB-D" if variant.endswith("+rgbd") else "")
+        method += f" [{key.split(':', 1)[1]}]" if ":" in key else ""
         table.add_row(str(i), method, "✓" if att else "×", "✓" if edge else "×", *cells)
     console.print(table)
     console.print(f"wrote {args.out}")
