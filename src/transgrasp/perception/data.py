@@ -28,7 +28,9 @@ from transgrasp.geometry.fitting import fit_plane_ransac
 __all__ = [
     "DEPTH_SCALE_M",
     "HEIGHT_SCALE_M",
+    "PLANE_MAX_POINTS",
     "PLANE_MIN_PIXELS",
+    "PLANE_THRESHOLD_M",
     "AugmentConfig",
     "DetExample",
     "augment_example",
