@@ -386,6 +386,8 @@ class Pipeline:
             if given.image_size != frame.shape:
                 raise InputError(f"given instances are {given.image_size} but the frame is {frame.shape}")
             return given
+        if getattr(self.segmenter, "wants_depth", False):  # the RGB-D detector variant (issue 13)
+            return self.segmenter(frame.rgb, frame.depth_m, frame.intrinsics)  # type: ignore[no-any-return]
         return self.segmenter(frame.rgb)  # type: ignore[no-any-return]
 
     def _complete(

@@ -173,3 +173,29 @@ def test_a_named_target_is_the_only_object_grasp_checked(scene):
     assert res.objects[1].scored is not None
     both = _gt_pipeline()(frame, instances=two, depth_m=depth)
     assert all(o.scored is not None for o in both.objects)
+
+
+class _RecordingSegmenter:
+    """Stands in for a detector and records what the pipeline hands it."""
+
+    def __init__(self, wants_depth: bool, instances: Instances):
+        self.wants_depth = wants_depth
+        self.instances = instances
+        self.calls: list[tuple] = []
+
+    def __call__(self, rgb, depth_m=None, K=None):
+        self.calls.append((rgb, depth_m, K))
+        return self.instances
+
+
+@pytest.mark.parametrize("wants_depth", [False, True])
+def test_an_rgbd_segmenter_gets_the_raw_depth_and_intrinsics(scene, wants_depth):
+    frame, inst, depth = scene
+    seg = _RecordingSegmenter(wants_depth, inst)
+    Pipeline(PipelineConfig(depth="given"), segmenter=seg)(frame, depth_m=depth)
+    (rgb, d, K), = seg.calls
+    assert rgb is frame.rgb
+    if wants_depth:
+        assert d is frame.depth_m and K is frame.intrinsics  # the raw sensor depth, never the completed one
+    else:
+        assert d is None and K is None
