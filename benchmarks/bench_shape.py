@@ -5,7 +5,8 @@
 * ``pipeline_1280x720_s``: the pipeline end to end on the real frames (true masks, and the shipped detector),
   one-view models, no plan — what ``transgrasp grasp`` runs after reading the files.
 * ``consistency_stage``: the stage on the detector's masks (issue 16), ms per detection: the mask-only
-  pre-check alone, and the whole stage (pre-check, fits of what survives it, merges, checks).
+  pre-check alone, and the whole stage (pre-check, fits of what survives it, merges, checks) without and with
+  the recovery from the depth; the recovery's cost per frame (proposals alone, and proposals + their fits).
 Targets: fitting <= 50 ms per object, ``grasp`` <= 1.0 s at 1280x720 on 2 cores.
 """
 
@@ -94,8 +95,13 @@ def consistency_stage(frames, net) -> dict[str, object]:  # type: ignore[no-unty
     from transgrasp.shape.consistency import run_consistency
     from transgrasp.shape.verify import precheck_mask
 
+    from dataclasses import replace
+
+    from transgrasp.shape.recover import propose_from_depth
+
     cfg = net.config
-    pre_ms, stage_ms, n_det, n_pre = [], [], 0, 0
+    no_recover = replace(cfg.verify, recover=False)
+    pre_ms, stage_ms, stage_rec_ms, rec_ms, prop_ms, n_det, n_pre = [], [], [], [], [], 0, 0
     for i in range(len(frames)):
         fr = frames[i].frame
         inst = net.segmenter(fr.rgb)
@@ -115,12 +121,25 @@ def consistency_stage(frames, net) -> dict[str, object]:  # type: ignore[no-unty
             n_pre += precheck_mask(m, fr.depth_m, fr.intrinsics, plane[0], plane[1], occ, cfg.verify) is not None
             pre_ms.append((time.perf_counter() - t0) * 1e3)
         t0 = time.perf_counter()
+        kept, _, _ = run_consistency(inst.masks, inst.scores, inst.labels, fit, fr.depth_m, fr.intrinsics, plane,
+                                     no_recover, occupied=occ)
+        t1 = time.perf_counter()
         run_consistency(inst.masks, inst.scores, inst.labels, fit, fr.depth_m, fr.intrinsics, plane, cfg.verify,
                         occupied=occ)
-        stage_ms.append((time.perf_counter() - t0) * 1e3 / len(inst))
+        t2 = time.perf_counter()
+        covered = np.any([d.mask for d in kept], axis=0) if kept else None
+        propose_from_depth(fr.depth_m, fr.intrinsics, plane[0], plane[1], covered, cfg.verify)
+        t3 = time.perf_counter()
+        stage_ms.append((t1 - t0) * 1e3 / len(inst))
+        stage_rec_ms.append((t2 - t1) * 1e3 / len(inst))
+        rec_ms.append(max(t2 - t1 - (t1 - t0), 0.0) * 1e3)
+        prop_ms.append((t3 - t2) * 1e3)
         n_det += len(inst)
     return {"detections": n_det, "dropped_by_precheck": n_pre, "precheck_ms_per_detection": _stats(pre_ms),
-            "stage_ms_per_detection": _stats(stage_ms), "target_ms_per_detection": 30}
+            "stage_ms_per_detection": _stats(stage_ms),
+            "stage_with_recovery_ms_per_detection": _stats(stage_rec_ms),
+            "recovery_ms_per_frame": _stats(rec_ms), "proposals_ms_per_frame": _stats(prop_ms),
+            "target_ms_per_detection": 30}
 
 
 def main() -> None:
