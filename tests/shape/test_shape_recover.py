@@ -157,9 +157,9 @@ def test_glass_evidence_missing_seen_through_and_the_bench_baseline(world):
     g = glass_evidence(model, world["glass"], K_D435, CFG, plane=plane)
     assert g.missing == pytest.approx(0.4, abs=0.03) and g.behind == 0.0
     assert g.bench_missing == pytest.approx(0.03, abs=0.01)
-    assert g.share == pytest.approx(g.missing - g.bench_missing)
+    assert g.excess_missing == pytest.approx(g.missing - g.bench_missing) and g.is_glass(CFG)
     op = glass_evidence(model, world["opaque"], K_D435, CFG, plane=plane)
-    assert op.missing == 0.0 and op.behind == 0.0 and op.share < 0
+    assert op.missing == 0.0 and op.behind == 0.0 and op.excess_missing < 0 and not op.is_glass(CFG)
     # seen through: every ray through the silhouette returns from the bench behind the cylinder
     through = np.where(world["sil"], world["bench"], world["opaque"]).astype(np.float32)
     st = glass_evidence(model, through, K_D435, CFG, plane=plane)
@@ -171,7 +171,9 @@ def test_glass_evidence_missing_seen_through_and_the_bench_baseline(world):
     rel = p - world["centre"]
     radial = np.linalg.norm(rel - np.outer(rel @ world["up"], world["up"]), axis=1)
     assert st.missing == 0.0 and st.behind == pytest.approx(float((radial > R).mean()), abs=0.03)
-    assert st.behind > 0.5
+    # seen through is glass only where it dominates (either side of the threshold)
+    assert st.is_glass(replace(CFG, recover_min_see_through=st.behind - 0.02))
+    assert not st.is_glass(replace(CFG, recover_min_see_through=st.behind + 0.02))
     # the baseline: how often the bench at that depth loses a return (3% drawn), objects excluded
     share = bench_missing_share(world["glass"], K_D435, plane, float(np.median(world["front"][world["sil"]])),
                                 world["sil"], CFG)
@@ -206,7 +208,7 @@ def test_stage_glass_share_threshold_either_side(world):
     g = glass_evidence(world["model"], d, K_D435, CFG, plane=(n, o))
     empty = np.zeros((0, *world["sil"].shape), bool)
     none = np.zeros(0)
-    for thr, kept_n in ((g.share - 0.05, 1), (g.share + 0.05, 0)):
+    for thr, kept_n in ((g.excess_missing - 0.05, 1), (g.excess_missing + 0.05, 0)):
         kept, _, _ = run_consistency(empty, none, none.astype(int), fitter(world["plane"], d), d, K_D435, (n, o),
                                      replace(CFG, recover_min_glass_share=thr))
         assert len(kept) == kept_n, thr

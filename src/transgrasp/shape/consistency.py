@@ -187,7 +187,8 @@ def _recover(
             continue
         if check_model(d.model, d.mask, depth_m, intrinsics, cfg, plane, occ) is not None:
             continue
-        if glass_evidence(d.model, depth_m, intrinsics, cfg, occupied=occ, plane=plane).share >= cfg.recover_min_glass_share:
+        if glass_evidence(d.model, depth_m, intrinsics, cfg, mask=d.mask, occupied=occ, plane=plane,
+                          noise_a=props[0].noise_a).is_glass(cfg):
             found.append(d)
     return found, len(props)
 

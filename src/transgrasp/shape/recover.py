@@ -42,6 +42,9 @@ class Proposal:
     n_above: int
     missing_share: float
     depth_m: float
+    noise_a: float = 0.0
+    """The frame's bench noise ``a`` (:func:`bench_noise`): returns within ``max(recover_min_height_m,
+    recover_noise_k a z)`` of the plane are the bench."""
 
 
 def height_above_plane(
@@ -210,7 +213,7 @@ def propose_from_depth(
         if n_px == 0:
             continue
         missing = float((depth[hull] <= 0).mean())
-        props.append(Proposal(hull, int(len(vv)), missing, z))
+        props.append(Proposal(hull, int(len(vv)), missing, z, noise))
     props.sort(key=lambda p: -int(p.mask.sum()))
     return props[: cfg.recover_max]
 
@@ -229,26 +232,41 @@ class GlassEvidence:
     bench_missing: float = 0.0
 
     @property
-    def share(self) -> float:
-        """Missing or seen through beyond what the bench around it loses anyway: the share of the silhouette the
-        sensor saw as glass."""
-        return self.missing + self.behind - self.bench_missing
+    def excess_missing(self) -> float:
+        """The share of the silhouette without a return beyond what the bench at that depth loses anyway."""
+        return self.missing - self.bench_missing
+
+    def is_glass(self, cfg: VerifyConfig) -> bool:
+        """Whether the sensor saw the silhouette as glass: it lost clearly more returns there than on the bench
+        (``recover_min_glass_share``; the D435's and the Kinect's tell), or most returns there are the bench seen
+        through it (``recover_min_see_through``; a D415's). A model a little off an opaque object also finds bench
+        returns inside its silhouette (up to 46% measured), so those count only when they dominate."""
+        return self.excess_missing >= cfg.recover_min_glass_share or self.behind >= cfg.recover_min_see_through
 
 
 def glass_evidence(
     model: RevolutionModel, depth_m: np.ndarray, intrinsics: CameraIntrinsics, cfg: VerifyConfig,
     mask: np.ndarray | None = None, occupied: np.ndarray | None = None,
-    plane: tuple[np.ndarray, float] | None = None,
+    plane: tuple[np.ndarray, float] | None = None, noise_a: float = 0.0,
 ) -> GlassEvidence:
-    """The sensor's view of ``model`` inside its rendered silhouette (and ``mask``, when given), and of the bench
-    in a ring of ``bench_ring_m`` around it (less ``occupied``: other objects)."""
+    """The sensor's view of ``model`` inside its rendered silhouette (and ``mask``, when given), and how often the
+    bench at its depth loses a return (:func:`bench_missing_share`, less ``occupied``: other objects); a return
+    counts as the bench when it lies within the proposals' cut of the plane (``noise_a``: the frame's
+    :func:`bench_noise`)."""
     z_model, _ = model.render(intrinsics)
     sil = z_model > 0
     if mask is not None:
         sil &= mask
-    n = int(sil.sum())
-    if n == 0:
+    if not sil.any():
         return GlassEvidence(0, 0.0, 0.0, 0.0)
+    # judged inside: the outermost ``recover_inset_m`` of a silhouette is where a model a pixel too wide sees the
+    # bench past an opaque object (a thin pipette is mostly border)
+    inset = int(np.ceil(cfg.recover_inset_m * intrinsics.fx / max(float(np.median(z_model[sil])), 0.1)))
+    if inset > 0:
+        inner = ndimage.binary_erosion(sil, iterations=inset)
+        if inner.sum() >= 20:
+            sil = inner
+    n = int(sil.sum())
     raw = depth_m[sil]
     missing = raw <= 0
     vv, uu = np.nonzero(sil)
@@ -265,7 +283,9 @@ def glass_evidence(
         n = np.asarray(plane[0], np.float64)
         n = n / np.linalg.norm(n)
         h = (rays @ n) * raw + plane[1]
-        behind &= np.abs(h) <= cfg.bench_tol_m
+        # the bench as the proposals see it: below their cut (the lowest centimetre of an object is not the bench)
+        cut = np.maximum(cfg.recover_min_height_m, cfg.recover_noise_k * noise_a * raw)
+        behind &= np.abs(h) <= cut
     base = bench_missing_share(depth_m, intrinsics, plane, float(np.median(z_model[sil])), occupied | sil
                                if occupied is not None else sil, cfg) if plane is not None else 0.0
     return GlassEvidence(n, float(missing.mean()), float(behind.mean()), base)

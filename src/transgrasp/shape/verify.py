@@ -124,11 +124,16 @@ class VerifyConfig:
     """At most this many proposals per frame (largest first): each costs a model fit."""
     recover_see_through_m: float = 0.005
     """A return this far behind a proposal's model surface was seen through it."""
+    recover_inset_m: float = 0.003
+    """The glass evidence is judged this far inside the model's silhouette (at its depth), where a model a pixel
+    off does not see the bench past an opaque object."""
     recover_min_glass_share: float = 0.10
-    """A proposal is kept only when at least this share of its model's silhouette has no return or a
-    seen-through one, beyond the share of the bench around it without a return (an opaque object returns most
-    of its pixels on its surface, and the detector ignores it on purpose; a bump of sensor noise on a far bench
-    loses no more than the bench does)."""
+    """A proposal is kept when its model's silhouette (``recover_inset_m`` inside it) lost at least this much more
+    of its returns than the bench at that depth does (measured: opaque proposals on 30 synthetic clutter frames and
+    the Kinect desk 0.08 at most; Tracebot containers 0.15-0.40; the detector ignores opaque things on purpose) ..."""
+    recover_min_see_through: float = 0.5
+    """... or when at least this share of it returns the bench beyond the model's back (glass seen through, as a
+    D415 does: the ClearGrasp glass 0.75; opaque proposals up to 0.46, from models a little off their object)."""
 
 
 @dataclass(frozen=True)
