@@ -75,11 +75,16 @@ def _blackbody_rgb(kelvin: float) -> np.ndarray:
     return lin / lin.max()
 
 
-def sample_lighting(rng: np.random.Generator, cfg: SceneConfig, target: np.ndarray) -> tuple[Lighting, dict[str, Any]]:
+def sample_lighting(rng: np.random.Generator, cfg: SceneConfig, target: np.ndarray,
+                    windows: list[tuple[np.ndarray, tuple[float, float], np.ndarray]] | None = None
+                    ) -> tuple[Lighting, dict[str, Any]]:
     """A room environment (bright ceiling, lamp strips, darker floor) plus 1–2 large ceiling panels.
 
     Large panels (0.4–1.2 m) keep fireflies down; the environment gives the glass something
-    to refract and reflect everywhere.
+    to refract and reflect everywhere. ``windows``: window panels of the lab room
+    (:func:`transgrasp.synth.room.lab_world_pieces`), appended to the panels; with them the
+    environment may also get bright window bands near its horizon
+    (:attr:`~transgrasp.synth.config.LabConfig.env_window_probability`).
     """
     h, w = 32, 64
     theta = (np.arange(h) + 0.5) / h * np.pi  # 0 = zenith (world +z after the envmap rotation)
@@ -90,6 +95,12 @@ def sample_lighting(rng: np.random.Generator, cfg: SceneConfig, target: np.ndarr
     for _ in range(int(rng.integers(2, 6))):  # lamp strips and windows on the ceiling/walls
         r0, c0 = int(rng.integers(0, h // 2)), int(rng.integers(0, w))
         sky[r0 : r0 + int(rng.integers(1, 4)), c0 : c0 + int(rng.integers(2, 10))] += rng.uniform(2, 8)
+    env_windows = 0
+    if windows is not None and rng.random() < cfg.lab.env_window_probability:
+        env_windows = int(rng.integers(1, 4))
+        for _ in range(env_windows):  # daylight windows around the horizon (seen past the room, reflected in glass)
+            r0, c0 = int(rng.integers(h // 2 - 6, h // 2 - 1)), int(rng.integers(0, w))
+            sky[r0 : r0 + int(rng.integers(2, 5)), c0 : c0 + int(rng.integers(3, 9))] += rng.uniform(4, 12)
     env = (sky * tint).astype(np.float32)
     env_scale = float(rng.uniform(*cfg.env_scale_range))
     panels = []
@@ -105,4 +116,9 @@ def sample_lighting(rng: np.random.Generator, cfg: SceneConfig, target: np.ndarr
         panels.append((T, (float(size[0] / 2), float(size[1] / 2)), _blackbody_rgb(kelvin) * power))
         record_panels.append({"centre_m": T[:3, 3].tolist(), "size_m": size.tolist(), "kelvin": kelvin,
                               "radiance": power})
-    return Lighting(env, env_scale, panels), {"env_kelvin": kelvin_env, "env_scale": env_scale, "panels": record_panels}
+    record: dict[str, Any] = {"env_kelvin": kelvin_env, "env_scale": env_scale, "panels": record_panels}
+    if windows is not None:
+        panels.extend(windows)
+        record["window_panels"] = len(windows)
+        record["env_windows"] = env_windows
+    return Lighting(env, env_scale, panels), record

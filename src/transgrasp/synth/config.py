@@ -4,7 +4,63 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["CameraEffectsConfig", "RenderConfig", "SceneConfig", "SensorConfig", "SynthConfig"]
+__all__ = ["CameraEffectsConfig", "LabConfig", "RenderConfig", "SceneConfig", "SensorConfig", "SynthConfig",
+           "validate_config"]
+
+
+@dataclass
+class LabConfig:
+    """The lab look: a finite bench of lab materials, the room behind it, windows (:mod:`transgrasp.synth.room`).
+
+    Drawn from each scene's seeded generator like everything else. Ranges are broad on purpose:
+    they aim at lab benches in general (grey/white laminate, dark epoxy resin, brushed steel,
+    wood) and at what a robot-mounted camera sees past them, not at any one real capture.
+    """
+
+    enabled: bool = True
+    """Lab bench and room (False: the large textured table and optional wall of the earlier generator)."""
+    bench_materials: dict[str, float] = field(
+        default_factory=lambda: {"laminate": 0.35, "white": 0.2, "epoxy": 0.15, "steel": 0.15, "wood": 0.15}
+    )
+    """Relative odds of each bench surface kind (laminate, white, epoxy, steel, wood)."""
+    laminate_albedo_range: tuple[float, float] = (0.35, 0.75)
+    """sRGB grey level of a laminate bench (light to mid grey); each channel gets a small tint on top."""
+    white_albedo_range: tuple[float, float] = (0.75, 0.93)
+    """sRGB level of a white bench top."""
+    epoxy_albedo_range: tuple[float, float] = (0.03, 0.18)
+    """sRGB level of a (dark) epoxy-resin bench top."""
+    steel_albedo_range: tuple[float, float] = (0.55, 0.85)
+    """Reflectance of brushed stainless steel (metallic BSDF, streaked texture)."""
+    matte_alpha_range: tuple[float, float] = (0.08, 0.5)
+    """GGX roughness (alpha) of laminate, white and wood tops."""
+    epoxy_alpha_range: tuple[float, float] = (0.01, 0.12)
+    """GGX roughness of epoxy resin (glossy)."""
+    steel_alpha_range: tuple[float, float] = (0.03, 0.3)
+    """GGX roughness of brushed steel."""
+    texels_per_m_range: tuple[float, float] = (150.0, 600.0)
+    """Texture density on the bench, texels per metre (sets how fine the grain and streaks look)."""
+    bench_edge_share: float = 0.5
+    """Share of scenes whose bench's far edge is placed inside the view (then the room shows behind it)."""
+    bench_edge_margin_m: float = 0.1
+    """Least distance between the far edge and the objects' placement disc."""
+    bench_width_m: tuple[float, float] = (1.2, 2.6)
+    """Width of the bench across the view direction."""
+    bench_height_m: tuple[float, float] = (0.72, 0.95)
+    """Height of the bench top above the floor."""
+    bench_thickness_m: tuple[float, float] = (0.02, 0.05)
+    """Thickness of the bench top slab (its front face shows at the edge)."""
+    wall_distance_m: tuple[float, float] = (1.5, 4.5)
+    """Horizontal distance of the room's back wall beyond the bench's far edge."""
+    room_objects: tuple[int, int] = (2, 7)
+    """Number of room objects (shelves, cabinets, chairs, people, boxes) between bench and wall, inclusive."""
+    room_object_distance_m: tuple[float, float] = (1.0, 4.0)
+    """Horizontal distance of room objects from the camera."""
+    windows: tuple[int, int] = (0, 2)
+    """Number of bright windows in the back wall (emissive panels facing the bench), inclusive."""
+    window_radiance_range: tuple[float, float] = (4.0, 20.0)
+    """Radiance of a window (daylight: brighter than the ceiling panels)."""
+    env_window_probability: float = 0.7
+    """Chance of bright window-like bands near the horizon of the environment map."""
 
 
 @dataclass
@@ -19,6 +75,20 @@ class SceneConfig:
     """Relative odds of an empty vessel and of each liquid kind (clear, tinted, opaque)."""
     glass_ior_range: tuple[float, float] = (1.47, 1.52)
     """Glass refractive index (borosilicate 1.47, soda-lime 1.52)."""
+    plastic_probability: float = 0.35
+    """Chance that a vessel is clear plastic (PMMA, PC, PS, PET) instead of glass."""
+    plastic_ior_range: tuple[float, float] = (1.49, 1.59)
+    """Refractive index of clear plastic vessels (PMMA 1.49 ... polystyrene/polycarbonate 1.59)."""
+    plastic_haze_range: tuple[float, float] = (0.0, 0.03)
+    """GGX roughness (alpha) of a plastic vessel's surface: slight haze (glass stays smooth)."""
+    base_probability: float = 0.35
+    """Chance of a coloured opaque ring at a vessel's foot (beakers, cylinders, bottles, flasks)."""
+    base_height_m: tuple[float, float] = (0.005, 0.025)
+    """Height of that foot ring."""
+    cap_probability: float = 0.5
+    """Chance of a coloured cap on a vessel that takes one (bottles, volumetric flasks, test tubes)."""
+    graduation_probability: float = 0.4
+    """Chance of printed graduation marks on a beaker, cylinder or bottle."""
     lying_probability: float = 0.15
     """Chance that a clutter vessel lies on its side (then only narrow-necked kinds hold liquid, below their mouth)."""
     clutter_vessels: tuple[int, int] = (3, 8)
@@ -31,9 +101,9 @@ class SceneConfig:
     """Radius of the disc clutter objects are placed in (smaller = more occlusion)."""
     settle_seconds: float = 2.0
     """Simulated seconds of MuJoCo settling (0 = keep the analytic poses)."""
-    camera_distance_m: tuple[float, float] = (0.35, 0.9)
+    camera_distance_m: tuple[float, float] = (0.35, 1.0)
     """Camera distance from the look-at point."""
-    camera_elevation_deg: tuple[float, float] = (25.0, 75.0)
+    camera_elevation_deg: tuple[float, float] = (20.0, 75.0)
     """Elevation of the camera above the table plane, seen from the look-at point."""
     look_at_height_m: float = 0.04
     """Height of the look-at point above the table."""
@@ -51,6 +121,8 @@ class SceneConfig:
     """Environment radiance multiplier."""
     panel_radiance_range: tuple[float, float] = (2.0, 8.0)
     """Radiance of each ceiling panel."""
+    lab: LabConfig = field(default_factory=LabConfig)
+    """Lab bench, the room behind it and its windows."""
 
 
 @dataclass
@@ -69,6 +141,9 @@ class RenderConfig:
     """Replace isolated outlier pixels by their neighbours' median (``imaging.remove_fireflies``)."""
     firefly_ratio: float = 4.0
     """How many times brighter than its neighbourhood's median a pixel must be to count as a firefly."""
+    glass_denoise_strength: float = 0.0
+    """Non-local-means strength (``h`` of ``cv2.fastNlMeansDenoisingColored``, 8-bit units) applied only on
+    transparent objects, so path-tracing speckle on glass is not a cue; 0 = off."""
 
 
 @dataclass
@@ -79,7 +154,7 @@ class CameraEffectsConfig:
     """Exposure offset (EV) around auto-exposure."""
     auto_exposure_target: float = 0.18
     """Mean luminance auto-exposure aims for before the offset (linear)."""
-    white_balance_range: tuple[float, float] = (0.9, 1.1)
+    white_balance_range: tuple[float, float] = (0.85, 1.15)
     """Gain range of the red and blue channels relative to green (white-balance error)."""
     shot_noise_range: tuple[float, float] = (0.0, 0.01)
     """Photon noise: std at full scale is sqrt(x) times this (linear units)."""
@@ -91,6 +166,8 @@ class CameraEffectsConfig:
     """JPEG quality used to add compression artefacts (the stored PNG is lossless)."""
     jpeg_probability: float = 0.7
     """Chance of applying JPEG artefacts."""
+    saturation_range: tuple[float, float] = (0.75, 1.1)
+    """Colour saturation factor (1 = as rendered; below 1 the washed-out colours of small cameras)."""
 
 
 @dataclass
@@ -157,3 +234,64 @@ class SynthConfig:
     """Raw depth sensor model."""
     depth_scale: float = 1000.0
     """uint16 units per metre in depth PNGs (1000 = millimetres)."""
+
+
+def _check_range(where: str, r: tuple[float, float], lo: float | None = None, hi: float | None = None) -> None:
+    from transgrasp.core.errors import InputError
+
+    if len(r) != 2 or not r[0] <= r[1]:
+        raise InputError(f"config {where}: need [low, high] with low <= high, got {list(r)}")
+    if lo is not None and r[0] < lo:
+        raise InputError(f"config {where}: values must be >= {lo}, got {list(r)}")
+    if hi is not None and r[1] > hi:
+        raise InputError(f"config {where}: values must be <= {hi}, got {list(r)}")
+
+
+def _check_share(where: str, p: float) -> None:
+    from transgrasp.core.errors import InputError
+
+    if not 0.0 <= p <= 1.0:
+        raise InputError(f"config {where}: a probability in [0, 1], got {p}")
+
+
+def validate_config(cfg: SynthConfig) -> None:
+    """Raise :class:`~transgrasp.core.errors.InputError` for ranges and odds that cannot be drawn from.
+
+    Checks the scene, lab and camera-effect options (each range ``[low, high]`` with ``low <= high``
+    within its physical bounds, each probability in [0, 1], each weight table with a positive weight).
+    """
+    from transgrasp.core.errors import InputError
+
+    s, lab, cam = cfg.scene, cfg.scene.lab, cfg.camera
+    _check_range("scene.glass_ior_range", s.glass_ior_range, 1.0, 3.0)
+    _check_range("scene.plastic_ior_range", s.plastic_ior_range, 1.0, 3.0)
+    _check_range("scene.plastic_haze_range", s.plastic_haze_range, 0.0, 1.0)
+    _check_range("scene.base_height_m", s.base_height_m, 0.0, 0.2)
+    _check_range("scene.camera_distance_m", s.camera_distance_m, 0.05, 10.0)
+    _check_range("scene.camera_elevation_deg", s.camera_elevation_deg, 0.0, 90.0)
+    _check_range("scene.fill_range", s.fill_range, 0.0, 1.0)
+    for name in ("plastic_probability", "base_probability", "cap_probability", "graduation_probability",
+                 "lying_probability", "wall_probability"):
+        _check_share(f"scene.{name}", getattr(s, name))
+    for name in ("laminate_albedo_range", "white_albedo_range", "epoxy_albedo_range", "steel_albedo_range"):
+        _check_range(f"scene.lab.{name}", getattr(lab, name), 0.0, 1.0)
+    for name in ("matte_alpha_range", "epoxy_alpha_range", "steel_alpha_range"):
+        _check_range(f"scene.lab.{name}", getattr(lab, name), 0.0, 1.0)
+    for name in ("texels_per_m_range", "bench_width_m", "bench_height_m", "bench_thickness_m", "wall_distance_m",
+                 "room_object_distance_m", "window_radiance_range"):
+        _check_range(f"scene.lab.{name}", getattr(lab, name), 0.0)
+    for name in ("room_objects", "windows"):
+        _check_range(f"scene.lab.{name}", getattr(lab, name), 0)
+    _check_share("scene.lab.bench_edge_share", lab.bench_edge_share)
+    _check_share("scene.lab.env_window_probability", lab.env_window_probability)
+    if lab.bench_edge_margin_m < 0:
+        raise InputError(f"config scene.lab.bench_edge_margin_m: must be >= 0, got {lab.bench_edge_margin_m}")
+    known = ("laminate", "white", "epoxy", "steel", "wood")
+    bad = sorted(set(lab.bench_materials) - set(known))
+    if bad or any(w < 0 for w in lab.bench_materials.values()) or not sum(lab.bench_materials.values()) > 0:
+        raise InputError(f"config scene.lab.bench_materials: weights >= 0 over {list(known)} with a positive sum, "
+                         f"got {lab.bench_materials}")
+    _check_range("camera.saturation_range", cam.saturation_range, 0.0, 3.0)
+    _check_range("camera.white_balance_range", cam.white_balance_range, 0.0)
+    if cfg.render.glass_denoise_strength < 0:
+        raise InputError(f"config render.glass_denoise_strength: must be >= 0, got {cfg.render.glass_denoise_strength}")

@@ -18,8 +18,8 @@ import numpy as np
 from transgrasp.core.config import to_dict
 from transgrasp.core.errors import InputError
 from transgrasp.synth.camera import d435_intrinsics
-from transgrasp.synth.config import SynthConfig
-from transgrasp.synth.imaging import form_image, luminance, remove_fireflies
+from transgrasp.synth.config import SynthConfig, validate_config
+from transgrasp.synth.imaging import denoise_where, form_image, luminance, remove_fireflies
 from transgrasp.synth.render import render_ground_truth, render_views, reserve_bsdfs, select_variant
 from transgrasp.synth.scene import BenchScene, bsdf_capacity, piece_capacity, sample_scene, scene_pieces
 from transgrasp.synth.sensor import simulate_d435_depth
@@ -87,6 +87,7 @@ def generate_sample(
     """
     if scenario not in SCENARIOS:
         raise InputError(f"unknown scenario {scenario!r}; use one of {SCENARIOS}")
+    validate_config(cfg)
     variant = select_variant(cfg.render.variant, cfg.render.fallback_variant)
     timings: dict[str, float] = {}
     cpu0 = time.process_time()
@@ -110,6 +111,12 @@ def generate_sample(
     fireflies = 0
     if render_rgb and cfg.render.firefly_filter:
         rgb_lin, fireflies = remove_fireflies(rgb_lin, ratio=cfg.render.firefly_ratio)
+    transparent_ids = [o.object_id for o in scene.objects if o.transparent]
+    if render_rgb and cfg.render.glass_denoise_strength > 0:
+        t1 = time.perf_counter()
+        glass_mask = np.isin(gt.instance_ids, transparent_ids)
+        rgb_lin = denoise_where(rgb_lin, glass_mask, cfg.render.glass_denoise_strength)
+        timings["denoise_s"] = time.perf_counter() - t1
     timings["render_s"] = time.perf_counter() - t0
     cpu2 = time.process_time()
     t0 = time.perf_counter()
@@ -117,7 +124,6 @@ def generate_sample(
     timings["aov_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     rgb8, gain, cam_record = form_image(rng, rgb_lin, cfg.camera)
-    transparent_ids = [o.object_id for o in scene.objects if o.transparent]
     glass = np.isin(gt.instance_ids, transparent_ids)
     raw, draws = simulate_d435_depth(rng, gt.depth_m, see.depth_m, gt.normals_cam, glass,
                                      luminance(rgb_lin) * gain, intr, cfg.sensor)
@@ -136,7 +142,8 @@ def generate_sample(
         "render": {"variant": variant, "spp": int(cfg.render.spp) if render_rgb else 0,
                    "max_depth": int(cfg.render.max_depth), "rr_depth": int(cfg.render.rr_depth),
                    "firefly_filter": {"enabled": bool(cfg.render.firefly_filter and render_rgb),
-                                      "ratio": float(cfg.render.firefly_ratio), "pixels_replaced": fireflies}},
+                                      "ratio": float(cfg.render.firefly_ratio), "pixels_replaced": fireflies},
+                   "glass_denoise_strength": float(cfg.render.glass_denoise_strength) if render_rgb else 0.0},
         "generator": {"config_digest": config_digest(cfg), "config": to_dict(cfg)},
     }
     return GeneratedSample(sample_id(seed, index), rgb8, raw, gt.depth_m, gt.normals_cam, gt.instance_ids,

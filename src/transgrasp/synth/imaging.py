@@ -15,7 +15,7 @@ from transgrasp.core.errors import InputError
 from transgrasp.core.io import cv2
 from transgrasp.synth.config import CameraEffectsConfig
 
-__all__ = ["form_image", "linear_to_srgb", "luminance", "remove_fireflies"]
+__all__ = ["denoise_where", "form_image", "linear_to_srgb", "luminance", "remove_fireflies"]
 
 
 def luminance(rgb_linear: np.ndarray) -> np.ndarray:
@@ -78,6 +78,28 @@ def _count_neighbours_above(lum: np.ndarray, level: np.ndarray) -> np.ndarray:
     return count
 
 
+def denoise_where(rgb_linear: np.ndarray, mask: np.ndarray, strength: float) -> np.ndarray:
+    """Non-local-means denoising (``cv2.fastNlMeansDenoisingColored``) of a linear image inside ``mask`` only.
+
+    Path-traced glass is speckled at low spp; a network should not learn "speckle = glass". The
+    image is normalised to its mean luminance, sRGB-encoded to 8 bits for OpenCV, denoised with
+    ``h = strength``, decoded, and blended in on the (slightly dilated, feathered) mask; pixels
+    brighter than the 8-bit range keep their rendered value, the rest of the image is unchanged.
+    """
+    img = np.asarray(rgb_linear, dtype=np.float32)
+    if strength <= 0 or not mask.any():
+        return img
+    scale = 0.18 / max(float(np.mean(luminance(img))), 1e-6)
+    x = img * scale
+    srgb8 = (linear_to_srgb(x) * 255.0 + 0.5).astype(np.uint8)
+    den = cv2().fastNlMeansDenoisingColored(np.ascontiguousarray(srgb8), None, float(strength), float(strength), 5, 15)
+    d = den.astype(np.float32) / 255.0
+    lin = np.where(d <= 0.04045, d / 12.92, ((d + 0.055) / 1.055) ** 2.4) / scale
+    w = ndimage.gaussian_filter(ndimage.binary_dilation(mask, iterations=2).astype(np.float32), 1.0)
+    w = np.where(x.max(axis=-1) < 1.0, w, 0.0)[..., None]
+    return (img * (1.0 - w) + lin * w).astype(np.float32)
+
+
 def linear_to_srgb(x: np.ndarray) -> np.ndarray:
     x = np.clip(x, 0.0, 1.0)
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055)
@@ -88,7 +110,7 @@ def form_image(rng: np.random.Generator, rgb_linear: np.ndarray, cfg: CameraEffe
     """Linear radiance (H, W, 3) -> 8-bit sRGB image, the exposure gain used, and the draws.
 
     Auto-exposure scales the mean luminance to ``auto_exposure_target`` before an EV offset;
-    then white-balance gains, photon + read noise, Gaussian blur, sRGB encoding, JPEG round trip.
+    then white-balance gains, saturation, photon + read noise, Gaussian blur, sRGB encoding, JPEG round trip.
     """
     ev = float(rng.uniform(*cfg.exposure_ev_range))
     wb = rng.uniform(*cfg.white_balance_range, 2)
@@ -97,9 +119,13 @@ def form_image(rng: np.random.Generator, rgb_linear: np.ndarray, cfg: CameraEffe
     blur = float(rng.uniform(*cfg.blur_sigma_px_range))
     use_jpeg = bool(rng.random() < cfg.jpeg_probability)
     quality = int(rng.integers(cfg.jpeg_quality_range[0], cfg.jpeg_quality_range[1] + 1))
+    saturation = float(rng.uniform(*cfg.saturation_range))
     mean_lum = float(np.mean(luminance(rgb_linear)))
     gain = cfg.auto_exposure_target / max(mean_lum, 1e-6) * 2.0**ev
     img = rgb_linear.astype(np.float64) * gain * np.array([wb[0], 1.0, wb[1]])
+    if saturation != 1.0:
+        grey = luminance(img)[..., None]
+        img = np.clip(grey + saturation * (img - grey), 0.0, None)
     img = img + rng.standard_normal(img.shape) * np.sqrt(np.clip(img, 0, None)) * shot
     img = img + rng.standard_normal(img.shape) * read
     if blur > 0.05:
@@ -110,5 +136,6 @@ def form_image(rng: np.random.Generator, rgb_linear: np.ndarray, cfg: CameraEffe
         if ok:
             out = np.ascontiguousarray(cv2().imdecode(buf, cv2().IMREAD_COLOR)[..., ::-1])
     record = {"exposure_ev": ev, "exposure_gain": gain, "white_balance_rb": wb.tolist(), "shot_noise": shot,
-              "read_noise": read, "blur_sigma_px": blur, "jpeg_quality": quality if use_jpeg else None}
+              "read_noise": read, "blur_sigma_px": blur, "jpeg_quality": quality if use_jpeg else None,
+              "saturation": saturation}
     return out, gain, record

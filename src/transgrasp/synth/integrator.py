@@ -27,6 +27,12 @@ Everything else follows the standard unidirectional path tracer (as Mitsuba's ``
 sampling at non-delta surfaces with power-heuristic MIS against BSDF sampling, Russian roulette
 after ``rr_depth`` bounces on the throughput times the squared relative IOR.
 
+Hazy interfaces (clear plastics) carry a small GGX roughness ``alpha`` in a third table: the
+interface then reflects or refracts about a microfacet normal drawn from the GGX distribution
+(``tan^2 theta_m = alpha^2 u / (1 - u)``), with the path weight of the smooth case (the shadowing
+factor, within a few per cent of 1 at the small roughness of a haze, is left out). ``alpha = 0``
+gives the normal itself, exactly the smooth interface.
+
 Dielectric interface convention (as Mitsuba's ``dielectric``): ``eta = int_ior / ext_ior``, the
 interior is the side the surface normal points away from. Refraction scales radiance by
 ``eta_ti^2`` (solid-angle compression), reflection is chosen with the Fresnel reflectance.
@@ -56,29 +62,33 @@ def shape_registry_id(shape: Any) -> int:
     return int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])
 
 
-def interface_tables(scene: Any, interfaces: dict[str, tuple[float, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+def interface_tables(scene: Any, interfaces: dict[str, tuple[float, np.ndarray, float]]
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-shape lookup tables indexed by registry id.
 
     Args:
         scene: the Mitsuba scene.
-        interfaces: shape id -> ``(eta, sigma_a_per_m (3,))`` for the smooth dielectric
+        interfaces: shape id -> ``(eta, sigma_a_per_m (3,), alpha)`` for the dielectric
             interfaces; ``eta = int_ior / ext_ior``, ``sigma_a_per_m`` the absorption of the
-            medium on the interior side (0 for glass).
+            medium on the interior side (0 for glass), ``alpha`` the GGX roughness (0 = smooth).
 
     Returns:
-        ``eta`` (N,) float32 (0 = not an interface: use the shape's BSDF) and ``sigma`` (3, N) float32.
+        ``eta`` (N,) float32 (0 = not an interface: use the shape's BSDF), ``sigma`` (3, N) float32
+        and ``alpha`` (N,) float32.
     """
     shapes = list(scene.shapes())
     ids = [shape_registry_id(s) for s in shapes]
     n = max(ids, default=0) + 1
     eta = np.zeros(n, dtype=np.float32)
     sigma = np.zeros((3, n), dtype=np.float32)
+    alpha = np.zeros(n, dtype=np.float32)
     for shape, i in zip(shapes, ids):
         entry = interfaces.get(shape.id())
         if entry is not None:
             eta[i] = float(entry[0])
             sigma[:, i] = np.asarray(entry[1], dtype=np.float32)
-    return eta, sigma
+            alpha[i] = float(entry[2])
+    return eta, sigma, alpha
 
 
 def _mis(pdf_a: Any, pdf_b: Any) -> Any:
@@ -89,8 +99,8 @@ def _mis(pdf_a: Any, pdf_b: Any) -> Any:
 
 
 @dr.syntax
-def _radiance(scene: Any, sampler: Any, ray: Any, eta_table: Any, sigma_table: Any, max_depth: int,
-              rr_depth: int) -> Any:
+def _radiance(scene: Any, sampler: Any, ray: Any, eta_table: Any, sigma_table: Any, alpha_table: Any,
+              max_depth: int, rr_depth: int) -> Any:
     """Radiance along camera rays (Spectrum per lane), traced into one symbolic loop."""
     ctx = mi.BSDFContext()
     L = mi.Spectrum(0.0)
@@ -107,6 +117,7 @@ def _radiance(scene: Any, sampler: Any, ray: Any, eta_table: Any, sigma_table: A
         sid = dr.reinterpret_array(mi.UInt32, si.shape)
         iface_eta = dr.gather(mi.Float, eta_table, sid, valid)
         sigma = dr.gather(mi.Color3f, sigma_table, sid, valid)
+        alpha = dr.gather(mi.Float, alpha_table, sid, valid)
         # Beer–Lambert over the segment just travelled if it ran inside an absorbing liquid; its length
         # from the previous surface point (the ray starts a self-intersection offset beyond it)
         leaving = valid & (dr.dot(si.n, ray.d) > 0)
@@ -118,10 +129,17 @@ def _radiance(scene: Any, sampler: Any, ray: Any, eta_table: Any, sigma_table: A
         L += beta * _mis(prev_pdf, em_pdf) * ds.emitter.eval(si, active)
         active_next = active & valid & (depth + 1 < max_depth)
         iface = iface_eta > 0
-        # smooth dielectric interface: reflect with the Fresnel reflectance, else refract
-        r_i, cos_t, eta_it, eta_ti = mi.fresnel(mi.Frame3f.cos_theta(si.wi), iface_eta)
+        # dielectric interface: reflect with the Fresnel reflectance about the (micro)normal m, else refract
+        u_m = sampler.next_2d(active_next)
+        tan_m = alpha * dr.sqrt(u_m.x / dr.maximum(1.0 - u_m.x, 1e-6))
+        cos_m = dr.rsqrt(1.0 + dr.square(tan_m))
+        sin_m = tan_m * cos_m
+        sin_phi, cos_phi = dr.sincos(dr.two_pi * u_m.y)
+        m = mi.Vector3f(sin_m * cos_phi, sin_m * sin_phi, cos_m)
+        cos_i = dr.dot(si.wi, m)
+        r_i, cos_t, eta_it, eta_ti = mi.fresnel(cos_i, iface_eta)
         reflect = sampler.next_1d(active_next) <= r_i
-        wo_iface = dr.select(reflect, mi.reflect(si.wi), mi.refract(si.wi, cos_t, eta_ti))
+        wo_iface = dr.select(reflect, 2.0 * cos_i * m - si.wi, m * (cos_i * eta_ti + cos_t) - si.wi * eta_ti)
         w_iface = dr.select(reflect, 1.0, dr.square(eta_ti))
         # any other surface: emitter sampling, then BSDF sampling
         surf = active_next & ~iface
@@ -149,7 +167,7 @@ def _radiance(scene: Any, sampler: Any, ray: Any, eta_table: Any, sigma_table: A
 
 
 def render_radiance(scene: Any, sensor: Any, eta: np.ndarray, sigma: np.ndarray, *, width: int, height: int,
-                    spp: int, seed: int, max_depth: int, rr_depth: int) -> np.ndarray:
+                    spp: int, seed: int, max_depth: int, rr_depth: int, alpha: np.ndarray | None = None) -> np.ndarray:
     """Mean radiance per pixel, (H, W, 3) float32; same seed, same bytes.
 
     Lane ``i`` of a pass traces sample ``i % spp_pass`` of pixel ``i // spp_pass`` (row-major),
@@ -164,6 +182,7 @@ def render_radiance(scene: Any, sensor: Any, eta: np.ndarray, sigma: np.ndarray,
     eta_table = mi.Float(np.ascontiguousarray(eta, dtype=np.float32))
     # interleaved (r, g, b) per shape, read with a packed gather: a (3, N) table would put N in the kernel
     sigma_table = mi.Float(np.ascontiguousarray(np.asarray(sigma, dtype=np.float32).T).ravel())
+    alpha_table = mi.Float(np.ascontiguousarray(np.zeros_like(eta) if alpha is None else alpha, dtype=np.float32))
     total = np.zeros((n_pix, 3), dtype=np.float64)
     for k in range(passes):
         lanes = n_pix * spp_pass
@@ -174,7 +193,8 @@ def render_radiance(scene: Any, sensor: Any, eta: np.ndarray, sigma: np.ndarray,
         pos = mi.Vector2f(mi.Float(pixel % width), mi.Float(pixel // width)) + sampler.next_2d()
         film_pos = pos * mi.ScalarVector2f(1.0 / width, 1.0 / height)
         ray, ray_weight = sensor.sample_ray(0.0, sampler.next_1d(), film_pos, mi.Point2f(0.5))
-        L = _radiance(scene, sampler, mi.Ray3f(ray), eta_table, sigma_table, int(max_depth), int(rr_depth)) * ray_weight
+        L = _radiance(scene, sampler, mi.Ray3f(ray), eta_table, sigma_table, alpha_table, int(max_depth),
+                      int(rr_depth)) * ray_weight
         ok = dr.isfinite(L.x) & dr.isfinite(L.y) & dr.isfinite(L.z)  # a NaN sample would poison its pixel
         L = dr.select(ok, L, 0.0)
         dr.eval(L)  # one kernel for all three channels

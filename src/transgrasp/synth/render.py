@@ -252,7 +252,8 @@ _POOLED_PARAMS: dict[str, tuple[str, ...]] = {
     "diffuse": ("reflectance",),
 }
 _SHAPE_BUCKET = 8
-_PANEL_SLOTS = 3
+#: Emitter panels every JIT scene has (ceiling panels, lab windows, dark spares): one count, one kernel.
+_PANEL_SLOTS = 5
 #: Far below the table, where no camera or light path goes (metres).
 _HIDDEN_Z_M = -50.0
 _POOL: dict[tuple[str, str], list[Any]] = {}
@@ -363,11 +364,22 @@ def _is_interface(piece: RenderPiece) -> bool:
     return piece.bsdf.get("type") == "dielectric"
 
 
-def _interface_entry(piece: RenderPiece) -> tuple[float, np.ndarray]:
-    """``(int_ior / ext_ior, sigma_a of the interior)`` of a dielectric piece."""
+def _interface_entry(piece: RenderPiece) -> tuple[float, np.ndarray, float]:
+    """``(int_ior / ext_ior, sigma_a of the interior, GGX alpha)`` of a dielectric piece."""
     eta = float(piece.bsdf.get("int_ior", 1.5046)) / float(piece.bsdf.get("ext_ior", 1.000277))
     sigma = np.zeros(3) if piece.medium is None else np.asarray(piece.medium["sigma_a_per_m"], dtype=np.float64)
-    return eta, sigma
+    return eta, sigma, float(piece.bsdf.get("alpha", 0.0))
+
+
+def _is_interface(piece: RenderPiece) -> bool:
+    return piece.bsdf.get("type") == "dielectric"
+
+
+def _scalar_bsdf(spec: dict[str, Any]) -> dict[str, Any]:
+    """A dielectric with a non-zero ``alpha`` is Mitsuba's ``roughdielectric`` (GGX) in the scalar fallback."""
+    if spec.get("type") == "dielectric" and float(spec.get("alpha", 0.0)) > 0:
+        return {**spec, "type": "roughdielectric", "distribution": "ggx"}
+    return {k: v for k, v in spec.items() if not (k == "alpha" and spec.get("type") == "dielectric")}
 
 
 def _check_piece(piece: RenderPiece) -> tuple[np.ndarray, np.ndarray]:
@@ -525,7 +537,7 @@ def _load_scene(pieces: list[RenderPiece], intrinsics: CameraIntrinsics, T_world
     if not jit:
         scene_dict.update(_emitters(lighting))
         for piece in pieces:
-            scene_dict[piece.name] = _mesh(piece, mi.load_dict(_resolve(piece.bsdf)), _medium(piece))
+            scene_dict[piece.name] = _mesh(piece, mi.load_dict(_resolve(_scalar_bsdf(piece.bsdf))), _medium(piece))
         return mi.load_dict(scene_dict, optimize=False)
     # at least one dark slot: its zero sampling weight keeps Mitsuba on its weighted emitter
     # distribution (with all weights equal it switches to a uniform choice: another kernel)
@@ -614,10 +626,10 @@ def render_views(
         from transgrasp.synth.integrator import interface_tables, render_radiance
 
         interfaces = {p.name: _interface_entry(p) for p in pieces if _is_interface(p)}
-        eta, sigma = interface_tables(scene, interfaces)
+        eta, sigma, alpha = interface_tables(scene, interfaces)
         with dr.scoped_set_flag(dr.JitFlag.PacketOps, False):  # see the kernel-reuse note
             rgb = render_radiance(scene, _sensor(scene, "sensor_rgb"), eta, sigma, width=W, height=H, spp=spp,
-                                  seed=seed, max_depth=max_depth, rr_depth=rr_depth)
+                                  seed=seed, max_depth=max_depth, rr_depth=rr_depth, alpha=alpha)
     else:
         sx, sy = spp_grid(spp)
         integrator = mi.load_dict({"type": "volpath" if any(p.medium is not None for p in pieces) else "path",

@@ -32,6 +32,7 @@ from transgrasp.synth.materials import AIR_IOR, NOMINAL_GLASS_IOR, WATER_IOR, co
 from transgrasp.synth.objects import SceneObject
 from transgrasp.synth.placing import place_objects
 from transgrasp.synth.render import Lighting, RenderPiece
+from transgrasp.synth.room import MAX_ROOM_PARTS, lab_world_pieces
 from transgrasp.synth.vessels import level_liquids, vessel_object
 
 __all__ = [
@@ -86,8 +87,12 @@ def sample_scene(rng: np.random.Generator, cfg: SceneConfig, scenario: str, intr
     target = np.mean([o.T_world_obj.translation for o in vessels], axis=0) if vessels else np.zeros(3)
     target = np.array([target[0], target[1], cfg.look_at_height_m])
     T_world_cam = sample_eye_in_hand_pose(rng, target, cfg.camera_distance_m, cfg.camera_elevation_deg)
-    background, bg_record = world_pieces(rng, cfg, T_world_cam, target)
-    lighting, light_record = sample_lighting(rng, cfg, target)
+    if cfg.lab.enabled:
+        background, windows, bg_record = lab_world_pieces(rng, cfg, T_world_cam, target, intrinsics, spread)
+        lighting, light_record = sample_lighting(rng, cfg, target, windows)
+    else:
+        background, bg_record = world_pieces(rng, cfg, T_world_cam, target)
+        lighting, light_record = sample_lighting(rng, cfg, target)
     record = {**bg_record, "lighting": light_record, "look_at_world": target.tolist()}
     return BenchScene(objects, background, lighting, intrinsics, T_world_cam, record)
 
@@ -115,12 +120,23 @@ def bsdf_capacity(cfg: SceneConfig) -> list[dict[str, Any]]:
     grey = np.array([0.5, 0.45, 0.4])  # unequal channels: an RGB colour, as real draws are (equal ones load as grey)
     n_vessels = max(1, int(cfg.clutter_vessels[1]))
     n_parts = 2 * max(0, int(cfg.clutter_distractors[1]))  # a distractor has at most two parts
+    n_parts += _VESSEL_EXTRAS * n_vessels + _lab_plain_pieces(cfg)
     return ([coated(tex, 0.2)] * 2 + [{"type": "diffuse", "reflectance": tex}]
             + [coated(grey, 0.2)] * n_parts
             + [{"type": "plastic", "int_ior": WATER_IOR, "ext_ior": NOMINAL_GLASS_IOR, "diffuse_reflectance": grey},
                {"type": "plastic", "int_ior": WATER_IOR, "ext_ior": AIR_IOR, "diffuse_reflectance": grey}] * n_vessels)
 
 
+#: Opaque extras a vessel may carry: foot ring, cap, graduation marks (:func:`transgrasp.synth.vessels.vessel_extras`).
+_VESSEL_EXTRAS = 3
+
+
+def _lab_plain_pieces(cfg: SceneConfig) -> int:
+    """Untextured background pieces of the lab room at most: floor, wall, parts of the room objects."""
+    return 2 + MAX_ROOM_PARTS * max(0, int(cfg.lab.room_objects[1])) if cfg.lab.enabled else 0
+
+
 def piece_capacity(cfg: SceneConfig) -> int:
-    """Most render pieces a scene of ``cfg`` can have: table, wall, 3 per vessel, 2 per distractor."""
-    return 2 + 3 * max(1, int(cfg.clutter_vessels[1])) + 2 * max(0, int(cfg.clutter_distractors[1]))
+    """Most render pieces a scene of ``cfg`` can have: table, wall, 3 + extras per vessel, 2 per distractor, room."""
+    return (2 + (3 + _VESSEL_EXTRAS) * max(1, int(cfg.clutter_vessels[1])) + 2 * max(0, int(cfg.clutter_distractors[1]))
+            + _lab_plain_pieces(cfg))

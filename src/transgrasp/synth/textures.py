@@ -12,9 +12,11 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-__all__ = ["TEXTURE_KINDS", "make_texture", "smooth_noise"]
+__all__ = ["BENCH_KINDS", "TEXTURE_KINDS", "make_bench_texture", "make_texture", "smooth_noise"]
 
 TEXTURE_KINDS = ("plain", "wood", "tiles", "printed", "cloth")
+#: Lab bench tops (:func:`make_bench_texture`).
+BENCH_KINDS = ("laminate", "white", "epoxy", "steel", "wood")
 
 
 def smooth_noise(rng: np.random.Generator, shape: tuple[int, int], sigma_px: float) -> np.ndarray:
@@ -72,4 +74,29 @@ def make_texture(kind: str, rng: np.random.Generator, size: int = 256) -> np.nda
         from transgrasp.core.errors import InputError
 
         raise InputError(f"unknown texture kind {kind!r}; use one of {TEXTURE_KINDS}")
+    return np.clip(img, 0.0, 1.0).astype(np.float32)
+
+
+def make_bench_texture(kind: str, rng: np.random.Generator, size: int, level: float) -> np.ndarray:
+    """A lab bench top of ``kind`` (one of :data:`BENCH_KINDS`) around the sRGB grey ``level``, (S, S, 3) float32.
+
+    Laminate: a faint tint, fine grain and broad mottling; white: the same, paler; epoxy: dark
+    with a fine speckle; steel: streaks along one axis (brushing); wood: :func:`make_texture`'s
+    wood (``level`` unused).
+    """
+    if kind == "wood":
+        return make_texture("wood", rng, size)
+    if kind not in BENCH_KINDS:
+        from transgrasp.core.errors import InputError
+
+        raise InputError(f"unknown bench kind {kind!r}; use one of {BENCH_KINDS}")
+    tint = 1.0 + rng.uniform(-0.04, 0.04, 3)
+    if kind == "steel":
+        streak = ndimage.gaussian_filter(rng.standard_normal((size, size)), (0.6, size / 6), mode="wrap")
+        streak = (streak - streak.mean()) / (streak.std() + 1e-12)
+        shade = 1.0 + 0.05 * streak + 0.03 * smooth_noise(rng, (size, size), size / 8)
+    else:
+        grain = {"laminate": 0.03, "white": 0.02, "epoxy": 0.18}[kind] * float(rng.uniform(0.5, 1.5))
+        shade = 1.0 + grain * smooth_noise(rng, (size, size), 0.8) + 0.03 * smooth_noise(rng, (size, size), size / 6)
+    img = float(level) * tint[None, None, :] * shade[..., None]
     return np.clip(img, 0.0, 1.0).astype(np.float32)

@@ -16,7 +16,7 @@ import trimesh
 from transgrasp.core.errors import InputError
 from transgrasp.core.transform import RigidTransform
 from transgrasp.synth.config import SceneConfig
-from transgrasp.synth.materials import AIR_IOR, NOMINAL_GLASS_IOR, WATER_IOR
+from transgrasp.synth.materials import AIR_IOR, NOMINAL_GLASS_IOR, WATER_IOR, coated
 from transgrasp.synth.objects import SceneObject, concat_meshes, render_piece
 from transgrasp.synth.placing import LYING_UP_OBJ
 from transgrasp.synth.render import RenderPiece
@@ -27,6 +27,7 @@ __all__ = [
     "SETTLE_TOL_M",
     "holds_liquid_lying",
     "level_liquids",
+    "vessel_extras",
     "vessel_object",
     "vessel_pieces",
 ]
@@ -62,7 +63,8 @@ def _in_cavity(vessel: Any, points_obj: np.ndarray) -> np.ndarray:
 
 
 def vessel_pieces(vessel: Any, object_id: int, fill: float, glass_ior: float, liquid: dict[str, Any] | None,
-                  level: tuple[trimesh.Trimesh, np.ndarray, float] | None = None) -> list[RenderPiece]:
+                  level: tuple[trimesh.Trimesh, np.ndarray, float] | None = None, haze: float = 0.0
+                  ) -> list[RenderPiece]:
     """Render pieces of a vessel (object frame): glass/air, liquid/glass and liquid/air interfaces.
 
     The glass mesh is cut at the liquid's free-surface plane; glass faces below it that face
@@ -72,10 +74,13 @@ def vessel_pieces(vessel: Any, object_id: int, fill: float, glass_ior: float, li
     The liquid's faces in the plane, facing up, are the free surface (liquid/air).
 
     ``level``: ``(liquid mesh, up_obj, s)`` for a vessel that is not upright (see
-    :mod:`transgrasp.synth.liquid`); None: upright, ``vessel.liquid_mesh(fill)``.
+    :mod:`transgrasp.synth.liquid`); None: upright, ``vessel.liquid_mesh(fill)``. ``haze``: GGX
+    roughness of the dry outer surface (clear plastics; 0 = smooth glass).
     """
     glass = vessel.glass_mesh().copy()
-    air_glass = {"type": "dielectric", "int_ior": float(glass_ior), "ext_ior": AIR_IOR}
+    air_glass: dict[str, Any] = {"type": "dielectric", "int_ior": float(glass_ior), "ext_ior": AIR_IOR}
+    if haze > 0:
+        air_glass["alpha"] = float(haze)
     name = f"obj{object_id}"
     if liquid is None or fill <= 0:
         return [render_piece(f"{name}_glass", object_id, glass, air_glass, see_through=True)]
@@ -109,6 +114,82 @@ def vessel_pieces(vessel: Any, object_id: int, fill: float, glass_ior: float, li
         render_piece(f"{name}_wet", object_id, wall, wet_bsdf, medium=medium, see_through=not opaque),
         render_piece(f"{name}_free", object_id, free, free_bsdf, medium=medium, see_through=not opaque, smooth=False),
     ]
+
+
+#: Names of the opaque extras' pieces end with these (kept when a lying vessel's liquid is re-levelled).
+_EXTRA_SUFFIXES = ("_base", "_cap", "_marks")
+#: Radial gap (m) between the glass and an opaque extra around it.
+_GAP_M = 4e-4
+
+
+def _ring(r_in: float, r_out: float, z0: float, z1: float) -> trimesh.Trimesh:
+    m = trimesh.creation.annulus(r_min=r_in, r_max=r_out, height=z1 - z0, sections=48)
+    m.apply_translation([0.0, 0.0, (z0 + z1) / 2])
+    return m
+
+
+def _marks(rng: np.random.Generator, vessel: Any) -> trimesh.Trimesh | None:
+    """Printed graduation ticks: thin arcs just outside the glass, every few millimetres, longer every fifth."""
+    z_lo, z_hi = 0.15 * vessel.rim_height_m, 0.85 * vessel.rim_height_m
+    step = float(rng.uniform(0.004, 0.012))
+    width = float(rng.uniform(0.15, 0.5))  # radians of a minor tick
+    centre = float(rng.uniform(0, 2 * np.pi))
+    ticks = []
+    for k, z in enumerate(np.arange(z_lo, z_hi, step)):
+        r = float(vessel.outer_radius_at(z)) + _GAP_M
+        if r < 0.004:
+            continue
+        half = width * (1.0 if k % 5 else 2.0) / 2
+        phi = np.linspace(centre - half, centre + half, 7)
+        th = 7e-4
+        ring = np.concatenate([np.stack([r * np.cos(phi), r * np.sin(phi), np.full(7, z + dz)], axis=1)
+                               for dz in (-th / 2, th / 2)])
+        faces = [[i, i + 1, i + 8] for i in range(6)] + [[i, i + 8, i + 7] for i in range(6)]
+        ticks.append(trimesh.Trimesh(ring, np.asarray(faces), process=False))
+    return concat_meshes(ticks) if ticks else None
+
+
+def vessel_extras(rng: np.random.Generator, cfg: SceneConfig, vessel: Any, object_id: int
+                  ) -> tuple[list[RenderPiece], dict[str, Any]]:
+    """Opaque extras of a vessel (object frame): a coloured foot ring, a cap, printed graduation marks.
+
+    The foot ring (the coloured base of lab containers) suits beakers, cylinders, bottles and flasks; a
+    cap bottles, volumetric flasks and test tubes; marks beakers, cylinders and bottles. They belong to the
+    vessel's instance and are not part of its settling body (they stand off the glass by 0.4 mm).
+    """
+    pieces: list[RenderPiece] = []
+    record: dict[str, Any] = {}
+    name = f"obj{object_id}"
+    kind = vessel.kind
+    # draws in a fixed order whatever applies, so one option does not shift another's stream
+    u_base, u_cap, u_marks = rng.random(3)
+    base_h = float(rng.uniform(*cfg.base_height_m))
+    base_rgb, cap_rgb = rng.uniform(0.02, 0.85, 3), rng.uniform(0.02, 0.85, 3)
+    ink = np.array([0.9, 0.9, 0.88]) if rng.random() < 0.5 else rng.uniform(0.0, 0.25, 3)
+    cap_h = float(rng.uniform(0.01, 0.025))
+    if u_base < cfg.base_probability and kind != "test_tube":
+        zs = np.linspace(0.0, base_h, 6)
+        r_in = float(np.max(vessel.outer_radius_at(zs))) + _GAP_M
+        wall = float(rng.uniform(0.0015, 0.004))
+        pieces.append(render_piece(f"{name}_base", object_id, _ring(r_in, r_in + wall, 5e-4, base_h),
+                                   coated(base_rgb, float(rng.uniform(0.05, 0.4))), smooth=False))
+        record["base"] = {"height_m": base_h, "rgb": base_rgb.tolist()}
+    if u_cap < cfg.cap_probability and (kind == "test_tube" or "neck_outer_diameter_m" in vessel.dims
+                                        or kind == "reagent_bottle"):
+        r_rim = float(vessel.outer_radius_at(vessel.rim_height_m - 1e-4)) + _GAP_M
+        z0 = vessel.rim_height_m - 0.6 * cap_h
+        cap = trimesh.creation.cylinder(radius=r_rim + 0.0015, height=cap_h, sections=32)
+        cap.apply_translation([0.0, 0.0, z0 + cap_h / 2])
+        pieces.append(render_piece(f"{name}_cap", object_id, cap, coated(cap_rgb, float(rng.uniform(0.05, 0.4))),
+                                   smooth=False))
+        record["cap"] = {"height_m": cap_h, "rgb": cap_rgb.tolist()}
+    if u_marks < cfg.graduation_probability and kind in ("beaker", "graduated_cylinder", "reagent_bottle"):
+        marks = _marks(rng, vessel)
+        if marks is not None:
+            marks_bsdf = coated(ink + np.array([0.0, 1e-3, 2e-3]), 0.3)  # unequal channels: an RGB colour
+            pieces.append(render_piece(f"{name}_marks", object_id, marks, marks_bsdf, smooth=False))
+            record["graduations"] = {"rgb": ink.tolist()}
+    return pieces, record
 
 
 def _sample_liquid(rng: np.random.Generator, cfg: SceneConfig) -> dict[str, Any] | None:
@@ -207,9 +288,12 @@ def vessel_object(rng: np.random.Generator, cfg: SceneConfig, object_id: int, up
         fill, level = _level_liquid(vessel, fill, LYING_UP_OBJ)
     if fill <= 0.01:
         liquid, fill, level = None, 0.0, None
-    glass_ior = float(rng.uniform(*cfg.glass_ior_range))
+    plastic = bool(rng.random() < cfg.plastic_probability)
+    glass_ior = float(rng.uniform(*(cfg.plastic_ior_range if plastic else cfg.glass_ior_range)))
+    haze = float(rng.uniform(*cfg.plastic_haze_range)) if plastic else 0.0
     mp = _mass_with(vessel, fill, None if level is None else level[0])
-    pieces = vessel_pieces(vessel, object_id, fill, glass_ior, liquid, level)
+    extras, extras_record = vessel_extras(rng, cfg, vessel, object_id)
+    pieces = vessel_pieces(vessel, object_id, fill, glass_ior, liquid, level, haze) + extras
     T0 = RigidTransform(np.eye(3), np.zeros(3), from_frame="obj", to_frame="world")
     from transgrasp.sim.labware_adapter import vessel_to_body
 
@@ -221,7 +305,8 @@ def vessel_object(rng: np.random.Generator, cfg: SceneConfig, object_id: int, up
         object_id=object_id, category=vessel.kind, name=name, dims=dict(vessel.dims), fill_fraction=fill,
         liquid=liquid, T_world_obj=T0, mass_kg=float(mp.mass_kg), com_obj=np.asarray(mp.com_m, dtype=np.float64),
         transparent=True, pieces_obj=pieces, sim_body=body, upright=upright,
-        extra={"glass_ior": glass_ior, "vessel": vessel.to_dict(),
+        extra={"glass_ior": glass_ior, "material": "plastic" if plastic else "glass", "haze_alpha": haze,
+               "extras": extras_record, "vessel": vessel.to_dict(),
                "rim_height_m": float(vessel.rim_height_m), "max_outer_radius_m": float(vessel.max_outer_radius_m)},
         vessel=vessel,
     )
@@ -243,7 +328,9 @@ def level_liquids(objects: list[SceneObject]) -> list[SceneObject]:
         fill, level = _level_liquid(obj.vessel, obj.fill_fraction, up_obj)
         liquid = obj.liquid if level is not None else None
         mp = _mass_with(obj.vessel, fill, None if level is None else level[0])
-        pieces = vessel_pieces(obj.vessel, obj.object_id, fill, float(obj.extra["glass_ior"]), liquid, level)
+        extras = [p for p in obj.pieces_obj if p.name.endswith(_EXTRA_SUFFIXES)]
+        pieces = vessel_pieces(obj.vessel, obj.object_id, fill, float(obj.extra["glass_ior"]), liquid, level,
+                               float(obj.extra.get("haze_alpha", 0.0))) + extras
         out.append(replace(obj, fill_fraction=fill, liquid=liquid, pieces_obj=pieces, mass_kg=float(mp.mass_kg),
                            com_obj=np.asarray(mp.com_m, dtype=np.float64)))
     return out
