@@ -13,6 +13,19 @@ scene:
   glass_ior_range:
   - 1.47
   - 1.52
+  plastic_probability: 0.35
+  plastic_ior_range:
+  - 1.49
+  - 1.59
+  plastic_haze_range:
+  - 0.0
+  - 0.03
+  base_probability: 0.35
+  base_height_m:
+  - 0.005
+  - 0.025
+  cap_probability: 0.5
+  graduation_probability: 0.4
   lying_probability: 0.15
   clutter_vessels:
   - 3
@@ -25,9 +38,9 @@ scene:
   settle_seconds: 1.0
   camera_distance_m:
   - 0.35
-  - 0.9
+  - 1.0
   camera_elevation_deg:
-  - 25.0
+  - 20.0
   - 75.0
   look_at_height_m: 0.04
   table_textures:
@@ -48,6 +61,65 @@ scene:
   panel_radiance_range:
   - 2.0
   - 8.0
+  lab:
+    enabled: true
+    bench_materials:
+      laminate: 0.35
+      white: 0.2
+      epoxy: 0.15
+      steel: 0.15
+      wood: 0.15
+    laminate_albedo_range:
+    - 0.35
+    - 0.75
+    white_albedo_range:
+    - 0.75
+    - 0.93
+    epoxy_albedo_range:
+    - 0.03
+    - 0.18
+    steel_albedo_range:
+    - 0.55
+    - 0.85
+    matte_alpha_range:
+    - 0.08
+    - 0.5
+    epoxy_alpha_range:
+    - 0.01
+    - 0.12
+    steel_alpha_range:
+    - 0.03
+    - 0.3
+    texels_per_m_range:
+    - 150.0
+    - 600.0
+    bench_edge_share: 0.5
+    bench_edge_margin_m: 0.1
+    bench_width_m:
+    - 1.2
+    - 2.6
+    bench_height_m:
+    - 0.72
+    - 0.95
+    bench_thickness_m:
+    - 0.02
+    - 0.05
+    wall_distance_m:
+    - 1.5
+    - 4.5
+    room_objects:
+    - 2
+    - 7
+    room_object_distance_m:
+    - 1.0
+    - 4.0
+    windows:
+    - 0
+    - 2
+    window_radiance_range:
+    - 4.0
+    - 20.0
+    env_window_probability: 0.7
 render:
   variant: llvm_ad_rgb
   fallback_variant: scalar_rgb
@@ -56,14 +128,15 @@ render:
   rr_depth: 3
   firefly_filter: true
   firefly_ratio: 4.0
+  glass_denoise_strength: 0.0
 camera:
   exposure_ev_range:
   - -0.7
   - 0.7
   auto_exposure_target: 0.18
   white_balance_range:
-  - 0.9
-  - 1.1
+  - 0.85
+  - 1.15
   shot_noise_range:
   - 0.0
   - 0.01
@@ -77,6 +150,9 @@ camera:
   - 70
   - 98
   jpeg_probability: 0.7
+  saturation_range:
+  - 0.75
+  - 1.1
 sensor:
   baseline_m: 0.05
   focal_px_640: 385.0

@@ -371,10 +371,6 @@ def _interface_entry(piece: RenderPiece) -> tuple[float, np.ndarray, float]:
     return eta, sigma, float(piece.bsdf.get("alpha", 0.0))
 
 
-def _is_interface(piece: RenderPiece) -> bool:
-    return piece.bsdf.get("type") == "dielectric"
-
-
 def _scalar_bsdf(spec: dict[str, Any]) -> dict[str, Any]:
     """A dielectric with a non-zero ``alpha`` is Mitsuba's ``roughdielectric`` (GGX) in the scalar fallback."""
     if spec.get("type") == "dielectric" and float(spec.get("alpha", 0.0)) > 0:

@@ -56,7 +56,8 @@ def top_row_reach(T_world_cam: RigidTransform, intrinsics: CameraIntrinsics, tar
     eye = T_world_cam.translation
     reach = np.inf
     for u in (0.0, intrinsics.cx, intrinsics.width - 1.0):
-        ray = T_world_cam.rotation @ np.array([(u - intrinsics.cx) / intrinsics.fx, -intrinsics.cy / intrinsics.fy, 1.0])
+        ray_cam = np.array([(u - intrinsics.cx) / intrinsics.fx, -intrinsics.cy / intrinsics.fy, 1.0])
+        ray = T_world_cam.rotation @ ray_cam
         if ray[2] > -1e-6:
             return float(np.inf)
         hit = eye + ray * (-eye[2] / ray[2])
@@ -181,7 +182,7 @@ def lab_world_pieces(rng: np.random.Generator, cfg: SceneConfig, T_world_cam: Ri
     floor_z = -height
 
     def world(a: float, b: float, z: float) -> np.ndarray:
-        return target + a * d + b * s + np.array([0.0, 0.0, z])
+        return np.array([target[0], target[1], z]) + a * d + b * s
 
     # the bench slab: top at z = 0, planar texture coordinates (the sides get the edge texels)
     length = far - near
@@ -190,7 +191,7 @@ def lab_world_pieces(rng: np.random.Generator, cfg: SceneConfig, T_world_cam: Ri
     slab.apply_transform(_pose(R, world((far + near) / 2, side, -thick / 2)))
     bench_bsdf, bench_record = _bench_bsdf(rng, cfg)
     texels = float(rng.uniform(*lab.texels_per_m_range))
-    rel = np.asarray(slab.vertices) - target
+    rel = np.asarray(slab.vertices) - np.array([target[0], target[1], 0.0])
     uv = np.stack([rel @ d, rel @ s], axis=1) * texels / cfg.texture_size
     pieces = [RenderPiece("table", 0, np.asarray(slab.vertices, dtype=np.float64), np.asarray(slab.faces),
                           bench_bsdf, uv=uv)]
