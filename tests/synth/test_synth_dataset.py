@@ -26,6 +26,9 @@ def _cfg() -> SynthConfig:
     cfg.scene.clutter_vessels = (3, 3)
     cfg.scene.clutter_distractors = (1, 1)
     cfg.scene.texture_size = 64
+    # opaque extras (foot rings, caps, marks) belong to a vessel's instance but not to its glass mesh,
+    # against which the depth test below checks the ground truth; tests/synth/test_synth_lab.py covers them
+    cfg.scene.base_probability = cfg.scene.cap_probability = cfg.scene.graduation_probability = 0.0
     return cfg
 
 

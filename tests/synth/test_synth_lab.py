@@ -173,3 +173,37 @@ def test_glass_denoise_smooths_inside_the_mask_only() -> None:
     assert out[15:25, 15:25].std() < 0.6 * img[15:25, 15:25].std()
     assert np.array_equal(out[:, 40:], img[:, 40:])  # far from the mask: untouched
     assert np.array_equal(denoise_where(img, mask, 0.0), img)
+
+
+def test_transparent_shadows_light_the_bench_behind_glass_smoothly_and_caustics_do_not() -> None:
+    """A glass ball between a small panel and a diffuse wall: its shadow is lit through it without speckle."""
+    import trimesh
+
+    from transgrasp.core.transform import RigidTransform
+    from transgrasp.synth.render import Lighting, RenderPiece, render_views
+
+    select_variant()
+    intr = d435_intrinsics(64, 48)
+    cam = RigidTransform(np.eye(3), np.zeros(3), from_frame="cam", to_frame="world")
+    wall = RenderPiece("wall", 0, np.array([[-1, -1, 1.0], [1, -1, 1.0], [1, 1, 1.0], [-1, 1, 1.0]]),
+                       np.array([[0, 2, 1], [0, 3, 2]]), {"type": "diffuse"})  # faces the camera (-z)
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.06)
+    ball.apply_translation([0.15, 0.0, 0.75])
+    glass = RenderPiece("ball", 1, np.asarray(ball.vertices), np.asarray(ball.faces),
+                        {"type": "dielectric", "int_ior": 1.5, "ext_ior": 1.0}, see_through=True)
+    T_panel = np.diag([1.0, -1.0, -1.0, 1.0])  # emits along world +z, towards the wall
+    T_panel[:3, 3] = [0.3, 0.0, 0.3]
+    light = Lighting(np.zeros((8, 16, 3), dtype=np.float32), 1.0, [(T_panel, (0.03, 0.03), np.full(3, 50.0))])
+    out = {}
+    for caustics in (False, True):
+        rgb, _ = render_views([wall, glass], light, intr, cam, spp=16, seed=1, max_depth=8, rr_depth=8,
+                              caustics=caustics)
+        out[caustics] = rgb[..., 1]
+    shade = out[False][21:27, 33:39]  # the wall in the ball's shadow (straight line panel - ball - wall)
+    lit = out[False][21:27, 50:56]  # the wall beside it, seen directly and lit directly
+    assert 0.2 * lit.mean() < shade.mean() < lit.mean()  # dimmed by the two Fresnel crossings, not black
+    cv_lit = lit.std() / lit.mean()  # the area light's own sampling noise at 16 spp
+    assert shade.std() / shade.mean() < 1.5 * cv_lit
+    physical = out[True][21:27, 33:39]
+    assert physical.std() / max(physical.mean(), 1e-6) > 5 * cv_lit  # the speckle it avoids
+    assert np.allclose(out[True][21:27, 50:56].mean(), lit.mean(), rtol=0.05)

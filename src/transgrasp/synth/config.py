@@ -141,9 +141,16 @@ class RenderConfig:
     """Replace isolated outlier pixels by their neighbours' median (``imaging.remove_fireflies``)."""
     firefly_ratio: float = 4.0
     """How many times brighter than its neighbourhood's median a pixel must be to count as a firefly."""
+    caustics: bool = False
+    """Trace light through glass physically (shadow rays stop at glass; focused light on the bench, but a
+    salt-and-pepper speckle on and around every vessel at practical spp). False: shadow rays pass glass with
+    its Fresnel transmittance and caustic paths are not counted (smooth glass shadows); JIT variants only."""
     glass_denoise_strength: float = 0.0
-    """Non-local-means strength (``h`` of ``cv2.fastNlMeansDenoisingColored``, 8-bit units) applied only on
-    transparent objects, so path-tracing speckle on glass is not a cue; 0 = off."""
+    """Non-local-means strength (``h`` of ``cv2.fastNlMeansDenoisingColored``, 8-bit units) applied only on and
+    around transparent objects, so path-tracing speckle on glass is not a cue; 0 = off."""
+    glass_denoise_margin_px: float = 12.0
+    """How far around the transparent objects (pixels at 640 px width, scaled with the image) the denoiser reaches:
+    the speckle of light focused through glass lands on the bench beside it."""
 
 
 @dataclass
@@ -293,5 +300,8 @@ def validate_config(cfg: SynthConfig) -> None:
                          f"got {lab.bench_materials}")
     _check_range("camera.saturation_range", cam.saturation_range, 0.0, 3.0)
     _check_range("camera.white_balance_range", cam.white_balance_range, 0.0)
+    if cfg.render.glass_denoise_margin_px < 0:
+        raise InputError(f"config render.glass_denoise_margin_px: must be >= 0, got "
+                         f"{cfg.render.glass_denoise_margin_px}")
     if cfg.render.glass_denoise_strength < 0:
         raise InputError(f"config render.glass_denoise_strength: must be >= 0, got {cfg.render.glass_denoise_strength}")

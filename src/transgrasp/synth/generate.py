@@ -104,7 +104,7 @@ def generate_sample(
         reserve_bsdfs(bsdf_capacity(cfg.scene))  # same BSDF instances in every scene: one kernel for all
         rgb_lin, gt = render_views(pieces, scene.lighting, intr, scene.T_world_cam, spp=cfg.render.spp,
                                    seed=render_seed, max_depth=cfg.render.max_depth, rr_depth=cfg.render.rr_depth,
-                                   shape_slots=piece_capacity(cfg.scene))
+                                   shape_slots=piece_capacity(cfg.scene), caustics=cfg.render.caustics)
     else:
         rgb_lin = np.full((height, width, 3), 0.18, dtype=np.float32)
         gt = render_ground_truth(pieces, intr, scene.T_world_cam)
@@ -112,10 +112,12 @@ def generate_sample(
     if render_rgb and cfg.render.firefly_filter:
         rgb_lin, fireflies = remove_fireflies(rgb_lin, ratio=cfg.render.firefly_ratio)
     transparent_ids = [o.object_id for o in scene.objects if o.transparent]
+    rgb_for_sensor = rgb_lin  # the sensor measures texture on the render as it was (denoising is for the RGB only)
     if render_rgb and cfg.render.glass_denoise_strength > 0:
         t1 = time.perf_counter()
         glass_mask = np.isin(gt.instance_ids, transparent_ids)
-        rgb_lin = denoise_where(rgb_lin, glass_mask, cfg.render.glass_denoise_strength)
+        rgb_lin = denoise_where(rgb_lin, glass_mask, cfg.render.glass_denoise_strength,
+                                cfg.render.glass_denoise_margin_px * width / 640.0)
         timings["denoise_s"] = time.perf_counter() - t1
     timings["render_s"] = time.perf_counter() - t0
     cpu2 = time.process_time()
@@ -126,7 +128,7 @@ def generate_sample(
     rgb8, gain, cam_record = form_image(rng, rgb_lin, cfg.camera)
     glass = np.isin(gt.instance_ids, transparent_ids)
     raw, draws = simulate_d435_depth(rng, gt.depth_m, see.depth_m, gt.normals_cam, glass,
-                                     luminance(rgb_lin) * gain, intr, cfg.sensor)
+                                     luminance(rgb_for_sensor) * gain, intr, cfg.sensor)
     timings["sensor_s"] = time.perf_counter() - t0
     cpu3 = time.process_time()
     # process CPU seconds (all threads) of the scene (settle + compose), render (RGB + its AOV) and the rest
@@ -141,9 +143,11 @@ def generate_sample(
         "randomisation": {"scene": scene.record, "camera": cam_record, "sensor": draws, "render_seed": render_seed},
         "render": {"variant": variant, "spp": int(cfg.render.spp) if render_rgb else 0,
                    "max_depth": int(cfg.render.max_depth), "rr_depth": int(cfg.render.rr_depth),
+                   "caustics": bool(cfg.render.caustics),
                    "firefly_filter": {"enabled": bool(cfg.render.firefly_filter and render_rgb),
                                       "ratio": float(cfg.render.firefly_ratio), "pixels_replaced": fireflies},
-                   "glass_denoise_strength": float(cfg.render.glass_denoise_strength) if render_rgb else 0.0},
+                   "glass_denoise": {"strength": float(cfg.render.glass_denoise_strength) if render_rgb else 0.0,
+                                     "margin_px_640": float(cfg.render.glass_denoise_margin_px)}},
         "generator": {"config_digest": config_digest(cfg), "config": to_dict(cfg)},
     }
     return GeneratedSample(sample_id(seed, index), rgb8, raw, gt.depth_m, gt.normals_cam, gt.instance_ids,

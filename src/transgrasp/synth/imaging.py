@@ -78,13 +78,13 @@ def _count_neighbours_above(lum: np.ndarray, level: np.ndarray) -> np.ndarray:
     return count
 
 
-def denoise_where(rgb_linear: np.ndarray, mask: np.ndarray, strength: float) -> np.ndarray:
+def denoise_where(rgb_linear: np.ndarray, mask: np.ndarray, strength: float, margin_px: float = 2.0) -> np.ndarray:
     """Non-local-means denoising (``cv2.fastNlMeansDenoisingColored``) of a linear image inside ``mask`` only.
 
     Path-traced glass is speckled at low spp; a network should not learn "speckle = glass". The
     image is normalised to its mean luminance, sRGB-encoded to 8 bits for OpenCV, denoised with
-    ``h = strength``, decoded, and blended in on the (slightly dilated, feathered) mask; pixels
-    brighter than the 8-bit range keep their rendered value, the rest of the image is unchanged.
+    ``h = strength``, decoded, and blended in on the mask grown by ``margin_px`` pixels (feathered);
+    pixels brighter than the 8-bit range keep their rendered value, the rest of the image is unchanged.
     """
     img = np.asarray(rgb_linear, dtype=np.float32)
     if strength <= 0 or not mask.any():
@@ -95,7 +95,8 @@ def denoise_where(rgb_linear: np.ndarray, mask: np.ndarray, strength: float) -> 
     den = cv2().fastNlMeansDenoisingColored(np.ascontiguousarray(srgb8), None, float(strength), float(strength), 5, 15)
     d = den.astype(np.float32) / 255.0
     lin = np.where(d <= 0.04045, d / 12.92, ((d + 0.055) / 1.055) ** 2.4) / scale
-    w = ndimage.gaussian_filter(ndimage.binary_dilation(mask, iterations=2).astype(np.float32), 1.0)
+    grown = ndimage.distance_transform_edt(~mask) <= max(float(margin_px), 0.0)
+    w = ndimage.gaussian_filter(grown.astype(np.float32), 1.0)
     w = np.where(x.max(axis=-1) < 1.0, w, 0.0)[..., None]
     return (img * (1.0 - w) + lin * w).astype(np.float32)
 

@@ -27,6 +27,16 @@ Everything else follows the standard unidirectional path tracer (as Mitsuba's ``
 sampling at non-delta surfaces with power-heuristic MIS against BSDF sampling, Russian roulette
 after ``rr_depth`` bounces on the throughput times the squared relative IOR.
 
+Shadows through glass (no caustics)
+-----------------------------------
+A shadow ray that meets a dielectric interface passes it with ``1 - F`` (and the Beer–Lambert factor of a
+liquid it crosses) instead of being blocked, as a renderer with "caustics off" does; in exchange, a path
+that leaves a non-specular surface, crosses an interface and then reaches an emitter adds nothing (that
+light is the emitter sample's). Without this the bench seen through a vessel and the bench beside it are
+lit only by BSDF paths that happen to escape through the glass to a light: a salt-and-pepper speckle at
+any practical spp that marks every vessel (a cue a network would learn). The cost: straight-line shadows
+of glass without the focused caustic light, and at most ``SHADOW_HOPS`` intersections per emitter sample.
+
 Hazy interfaces (clear plastics) carry a small GGX roughness ``alpha`` in a third table: the
 interface then reflects or refracts about a microfacet normal drawn from the GGX distribution
 (``tan^2 theta_m = alpha^2 u / (1 - u)``), with the path weight of the smooth case (the shadowing
@@ -98,10 +108,59 @@ def _mis(pdf_a: Any, pdf_b: Any) -> Any:
     return dr.select(dr.isfinite(w), w, 0.0)
 
 
+#: Dielectric interfaces a shadow ray may pass on its way to an emitter (a vessel crossed straight: 2-4, a filled
+#: one up to 6); one more interface than this counts as occluded.
+SHADOW_HOPS = 6
+
+
+def _shadow_transmittance(scene: Any, si: Any, ds: Any, eta_table: Any, sigma_table: Any, active: Any
+                          ) -> tuple[Any, Any]:
+    """Transmittance of the straight segment from ``si`` to the emitter sample ``ds`` through dielectric interfaces.
+
+    Each interface passes ``1 - F`` (Fresnel at its incidence) and a segment leaving an absorbing liquid its
+    Beer–Lambert factor; an opaque surface blocks. Returns ``(transmittance, crossed an interface)``.
+    """
+    T = mi.Spectrum(1.0)
+    through = mi.Bool(False)
+    open_ = mi.Bool(active)
+    ray = si.spawn_ray_to(ds.p)
+    prev_p = mi.Point3f(si.p)
+    for _ in range(SHADOW_HOPS + 1):
+        s_si = scene.ray_intersect(ray, ray_flags=mi.RayFlags.All, coherent=False, active=open_)
+        hit = open_ & s_si.is_valid()
+        sid = dr.reinterpret_array(mi.UInt32, s_si.shape)
+        s_eta = dr.gather(mi.Float, eta_table, sid, hit)
+        glassy = hit & (s_eta > 0)
+        T = dr.select(hit & ~glassy, 0.0, T)  # an opaque surface in the way
+        sigma = dr.gather(mi.Color3f, sigma_table, sid, glassy)
+        leaving = glassy & (dr.dot(s_si.n, ray.d) > 0)
+        T = dr.select(leaving, T * dr.exp(-sigma * dr.norm(s_si.p - prev_p)), T)
+        r_i = mi.fresnel(mi.Frame3f.cos_theta(s_si.wi), dr.select(glassy, s_eta, 1.0))[0]
+        T = dr.select(glassy, T * (1.0 - r_i), T)
+        through |= glassy
+        prev_p = dr.select(glassy, s_si.p, prev_p)
+        ray = dr.select(glassy, s_si.spawn_ray_to(ds.p), ray)
+        open_ = glassy
+    T = dr.select(open_, 0.0, T)  # still inside glass after the last hop: count it as blocked
+    return T, through
+
+
+def _shadow_blocked(scene: Any, si: Any, ds: Any, eta_table: Any, sigma_table: Any, active: Any) -> tuple[Any, Any]:
+    """Visibility of the emitter sample with every surface opaque (``caustics=True``): ``(0 or 1, False)``."""
+    blocked = scene.ray_test(si.spawn_ray_to(ds.p), active)
+    return dr.select(blocked, mi.Spectrum(0.0), mi.Spectrum(1.0)), mi.Bool(False)
+
+
 @dr.syntax
 def _radiance(scene: Any, sampler: Any, ray: Any, eta_table: Any, sigma_table: Any, alpha_table: Any,
-              max_depth: int, rr_depth: int) -> Any:
-    """Radiance along camera rays (Spectrum per lane), traced into one symbolic loop."""
+              max_depth: int, rr_depth: int, caustics: bool = False) -> Any:
+    """Radiance along camera rays (Spectrum per lane), traced into one symbolic loop.
+
+    ``caustics``: trace light through glass physically (shadow rays stop at glass) instead of the
+    transparent shadows described in the module notes.
+    """
+    shadow_fn = _shadow_blocked if caustics else _shadow_transmittance
+    drop_caustic_paths = mi.Bool(not caustics)
     ctx = mi.BSDFContext()
     L = mi.Spectrum(0.0)
     beta = mi.Spectrum(1.0)
@@ -111,6 +170,8 @@ def _radiance(scene: Any, sampler: Any, ray: Any, eta_table: Any, sigma_table: A
     prev_si = dr.zeros(mi.SurfaceInteraction3f)
     prev_pdf = mi.Float(1.0)
     prev_delta = mi.Bool(True)
+    from_diffuse = mi.Bool(False)  # the last vertex that was not a dielectric interface scattered non-specularly
+    via_glass = mi.Bool(False)  # ... and the path has crossed an interface since then (a caustic path)
     while dr.hint(active, max_iterations=max_depth, label="transgrasp_glass_path"):
         si = scene.ray_intersect(ray, ray_flags=mi.RayFlags.All, coherent=(depth == 0))
         valid = si.is_valid()
@@ -126,7 +187,7 @@ def _radiance(scene: Any, sampler: Any, ray: Any, eta_table: Any, sigma_table: A
         # emission reached by the previous BSDF sample (MIS against emitter sampling)
         ds = mi.DirectionSample3f(scene, si=si, ref=prev_si)
         em_pdf = scene.pdf_emitter_direction(prev_si, ds, ~prev_delta)
-        L += beta * _mis(prev_pdf, em_pdf) * ds.emitter.eval(si, active)
+        L += dr.select(via_glass & drop_caustic_paths, 0.0, beta * _mis(prev_pdf, em_pdf) * ds.emitter.eval(si, active))
         active_next = active & valid & (depth + 1 < max_depth)
         iface = iface_eta > 0
         # dielectric interface: reflect with the Fresnel reflectance about the (micro)normal m, else refract
@@ -145,15 +206,19 @@ def _radiance(scene: Any, sampler: Any, ray: Any, eta_table: Any, sigma_table: A
         surf = active_next & ~iface
         bsdf = si.bsdf(ray)
         act_em = surf & mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
-        ds_em, em_weight = scene.sample_emitter_direction(si, sampler.next_2d(), True, act_em)
+        ds_em, em_weight = scene.sample_emitter_direction(si, sampler.next_2d(), False, act_em)
         act_em &= ds_em.pdf != 0
+        shadow, through = shadow_fn(scene, si, ds_em, eta_table, sigma_table, act_em)
         b_val, b_pdf, bs, b_weight = bsdf.eval_pdf_sample(ctx, si, si.to_local(ds_em.d), sampler.next_1d(),
                                                           sampler.next_2d(), surf)
-        mis_em = dr.select(ds_em.delta, 1.0, _mis(ds_em.pdf, b_pdf))
-        L[act_em] += beta * em_weight * b_val * mis_em
+        # through glass, emitter sampling is the only strategy (BSDF paths through glass are not counted)
+        mis_em = dr.select(ds_em.delta | through, 1.0, _mis(ds_em.pdf, b_pdf))
+        L[act_em] += beta * shadow * em_weight * b_val * mis_em
         ray = si.spawn_ray(si.to_world(dr.select(iface, wo_iface, bs.wo)))
         beta *= dr.select(iface, mi.Spectrum(w_iface), b_weight)
         eta *= dr.select(iface, dr.select(reflect, 1.0, eta_it), bs.eta)
+        via_glass = dr.select(iface, via_glass | from_diffuse, False)
+        from_diffuse = dr.select(iface, from_diffuse, ~mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta))
         prev_si = si
         prev_pdf = dr.select(iface, 1.0, bs.pdf)
         prev_delta = iface | mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta)
@@ -167,7 +232,8 @@ def _radiance(scene: Any, sampler: Any, ray: Any, eta_table: Any, sigma_table: A
 
 
 def render_radiance(scene: Any, sensor: Any, eta: np.ndarray, sigma: np.ndarray, *, width: int, height: int,
-                    spp: int, seed: int, max_depth: int, rr_depth: int, alpha: np.ndarray | None = None) -> np.ndarray:
+                    spp: int, seed: int, max_depth: int, rr_depth: int, alpha: np.ndarray | None = None,
+                    caustics: bool = False) -> np.ndarray:
     """Mean radiance per pixel, (H, W, 3) float32; same seed, same bytes.
 
     Lane ``i`` of a pass traces sample ``i % spp_pass`` of pixel ``i // spp_pass`` (row-major),
@@ -194,7 +260,7 @@ def render_radiance(scene: Any, sensor: Any, eta: np.ndarray, sigma: np.ndarray,
         film_pos = pos * mi.ScalarVector2f(1.0 / width, 1.0 / height)
         ray, ray_weight = sensor.sample_ray(0.0, sampler.next_1d(), film_pos, mi.Point2f(0.5))
         L = _radiance(scene, sampler, mi.Ray3f(ray), eta_table, sigma_table, alpha_table, int(max_depth),
-                      int(rr_depth)) * ray_weight
+                      int(rr_depth), bool(caustics)) * ray_weight
         ok = dr.isfinite(L.x) & dr.isfinite(L.y) & dr.isfinite(L.z)  # a NaN sample would poison its pixel
         L = dr.select(ok, L, 0.0)
         dr.eval(L)  # one kernel for all three channels

@@ -600,13 +600,16 @@ def render_views(
     max_depth: int = 12,
     rr_depth: int = 5,
     shape_slots: int = 0,
+    caustics: bool = False,
 ) -> tuple[np.ndarray, GroundTruth]:
     """Path-traced linear RGB radiance (H, W, 3) float32 and the ground truth, from one loaded scene.
 
     Deterministic for a seed. ``max_depth`` is the longest path (vertices), ``rr_depth`` the
     depth after which Russian roulette may end paths. ``shape_slots``: pad the scene to this
     many meshes (the most a run's scenes have) so all of them share one compiled kernel;
-    0 rounds up to a multiple of 8.
+    0 rounds up to a multiple of 8. ``caustics``: in the JIT variants, trace light through glass
+    physically instead of the default transparent shadows (:mod:`transgrasp.synth.integrator`); the
+    scalar fallback always traces it physically.
     """
     import mitsuba as mi
 
@@ -625,7 +628,7 @@ def render_views(
         eta, sigma, alpha = interface_tables(scene, interfaces)
         with dr.scoped_set_flag(dr.JitFlag.PacketOps, False):  # see the kernel-reuse note
             rgb = render_radiance(scene, _sensor(scene, "sensor_rgb"), eta, sigma, width=W, height=H, spp=spp,
-                                  seed=seed, max_depth=max_depth, rr_depth=rr_depth, alpha=alpha)
+                                  seed=seed, max_depth=max_depth, rr_depth=rr_depth, alpha=alpha, caustics=caustics)
     else:
         sx, sy = spp_grid(spp)
         integrator = mi.load_dict({"type": "volpath" if any(p.medium is not None for p in pieces) else "path",
