@@ -1,6 +1,8 @@
 """Contact sheet: a row of real Tracebot D435 frames above rows of synthetic renders, labelled (a PNG for the docs).
 
-    python scripts/contact_sheet_synth_real.py --synthetic /tmp/lab_sheet \
+    transgrasp synth --out /tmp/sheet_single --scenario single --scenes 4 --resolution 320x240 --seed 7
+    transgrasp synth --out /tmp/sheet_clutter --scenario clutter --scenes 4 --resolution 320x240 --seed 7
+    python scripts/contact_sheet_synth_real.py --synthetic /tmp/sheet_single /tmp/sheet_clutter \
         --real /work/shared/real/tracebot_d435/scenes/001 --out docs/synthetic_vs_real.png
 
 The synthetic folder is a ``transgrasp synth`` dataset (``<sample_id>/rgb.png`` + ``meta.json``); the real one a
@@ -46,11 +48,16 @@ def real_frames(folder: Path, indices: list[int]) -> list[tuple[str, np.ndarray]
     return out
 
 
-def synthetic_frames(folder: Path, count: int) -> list[tuple[str, np.ndarray]]:
-    """``(label, RGB uint8)`` of the first ``count`` samples (sorted by id) of a synthetic dataset folder."""
-    samples = sorted(p for p in folder.iterdir() if (p / "rgb.png").is_file())[:count]
-    if len(samples) < count:
-        raise SystemExit(f"{folder} holds {len(samples)} samples with rgb.png, {count} needed")
+def synthetic_frames(folders: list[Path], count: int) -> list[tuple[str, np.ndarray]]:
+    """``(label, RGB uint8)`` of ``count`` samples: the first ``count / len(folders)`` (by id) of each dataset folder."""
+    per = -(-count // len(folders))
+    samples: list[Path] = []
+    for folder in folders:
+        found = sorted(p for p in folder.iterdir() if (p / "rgb.png").is_file())[:per]
+        if len(found) < per:
+            raise SystemExit(f"{folder} holds {len(found)} samples with rgb.png, {per} needed")
+        samples += found
+    samples = samples[:count]
     out = []
     for p in samples:
         img = _cv2().imread(str(p / "rgb.png"), _cv2().IMREAD_COLOR)
@@ -58,6 +65,7 @@ def synthetic_frames(folder: Path, count: int) -> list[tuple[str, np.ndarray]]:
         meta_path = p / "meta.json"
         if meta_path.is_file():
             meta = json.loads(meta_path.read_text())
+            label += f" {meta.get('scenario', '')}"
             bench = meta.get("randomisation", {}).get("scene", {}).get("bench")
             if bench:
                 label += f" {bench['material']}" + (" edge" if bench.get("edge_in_view") else "")
@@ -103,16 +111,24 @@ def contact_sheet(real: list[tuple[str, np.ndarray]], synth: list[tuple[str, np.
 
 
 def write_png(sheet: np.ndarray, path: Path, max_bytes: int) -> int:
-    """Write ``sheet`` as PNG (palette-quantised if full colour exceeds ``max_bytes``); returns the size in bytes."""
+    """Write ``sheet`` as PNG, palette-quantised (256, 128, 64 colours) when full colour exceeds ``max_bytes``.
+
+    Returns the size in bytes; exits with a message when not even 64 colours fit.
+    """
     from PIL import Image
 
     image = Image.fromarray(sheet)
     buf = io.BytesIO()
     image.save(buf, format="PNG", optimize=True)
-    if buf.tell() > max_bytes:
+    for colours in (256, 128, 64):
+        if buf.tell() <= max_bytes:
+            break
         buf = io.BytesIO()
-        image.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE).save(
+        image.quantize(colors=colours, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE).save(
             buf, format="PNG", optimize=True)
+    if buf.tell() > max_bytes:
+        raise SystemExit(f"the sheet takes {buf.tell()} bytes even with 64 colours, over --max-bytes {max_bytes}; "
+                         "lower --width or raise --max-bytes")
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(buf.getvalue())
     return buf.tell()
@@ -121,7 +137,8 @@ def write_png(sheet: np.ndarray, path: Path, max_bytes: int) -> int:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--synthetic", type=Path, required=True, help="synthetic dataset folder (transgrasp synth --out)")
+    p.add_argument("--synthetic", type=Path, nargs="+", required=True,
+                   help="synthetic dataset folder(s) (transgrasp synth --out); samples are taken evenly from each")
     p.add_argument("--real", type=Path, default=Path("/work/shared/real/tracebot_d435/scenes/001"),
                    help="real Tracebot scene folder with associations.txt and rgb/ (default: scene 001)")
     p.add_argument("--frames", type=int, nargs="+", default=[0, 8, 16, 24],
@@ -135,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "synthetic_vs_real.png", help="PNG to write")
     args = p.parse_args(argv)
     real = real_frames(args.real, list(args.frames))
-    synth = synthetic_frames(args.synthetic, args.samples)
+    synth = synthetic_frames(list(args.synthetic), args.samples)
     title = f"real: Tracebot RealSense D435, {args.real.name} (evaluation frames, for looking only)"
     sheet = contact_sheet(real, synth, width=args.width, columns=args.columns, real_title=title,
                           synth_title=args.synth_title)

@@ -20,9 +20,10 @@ Integrators
 In the JIT variants (``llvm_ad_rgb``) the RGB pass is :mod:`transgrasp.synth.integrator`: a
 path tracer that handles the smooth dielectric interfaces itself (IOR and liquid absorption
 read from per-shape tables, Beer–Lambert analytic) so one compiled kernel serves every scene;
-there the dielectric pieces carry a shared placeholder BSDF and media are not attached. The
+there the dielectric pieces carry a shared placeholder BSDF and media are not attached; its
+shadow rays pass glass unless ``caustics`` is asked for (see the integrator's notes). The
 ``scalar_rgb`` fallback uses Mitsuba's ``path`` (``volpath`` with the homogeneous media when
-a liquid absorbs). Scalar parameters of the remaining plugins (roughness, emitter scale,
+a liquid absorbs; ``roughdielectric`` for a hazy plastic), which always traces caustics. Scalar parameters of the remaining plugins (roughness, emitter scale,
 panel poses) are made opaque after loading, so they are kernel inputs, not constants.
 
 Determinism
