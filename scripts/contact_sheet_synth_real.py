@@ -49,7 +49,7 @@ def real_frames(folder: Path, indices: list[int]) -> list[tuple[str, np.ndarray]
 
 
 def synthetic_frames(folders: list[Path], count: int) -> list[tuple[str, np.ndarray]]:
-    """``(label, RGB uint8)`` of ``count`` samples: the first ``count / len(folders)`` (by id) of each dataset folder."""
+    """``(label, RGB uint8)`` of ``count`` samples: the first ``count / len(folders)`` (by id) of each folder."""
     per = -(-count // len(folders))
     samples: list[Path] = []
     for folder in folders:

@@ -23,8 +23,9 @@ read from per-shape tables, Beer–Lambert analytic) so one compiled kernel serv
 there the dielectric pieces carry a shared placeholder BSDF and media are not attached; its
 shadow rays pass glass unless ``caustics`` is asked for (see the integrator's notes). The
 ``scalar_rgb`` fallback uses Mitsuba's ``path`` (``volpath`` with the homogeneous media when
-a liquid absorbs; ``roughdielectric`` for a hazy plastic), which always traces caustics. Scalar parameters of the remaining plugins (roughness, emitter scale,
-panel poses) are made opaque after loading, so they are kernel inputs, not constants.
+a liquid absorbs; ``roughdielectric`` for a hazy plastic), which always traces caustics.
+Scalar parameters of the remaining plugins (roughness, emitter scale, panel poses) are made
+opaque after loading, so they are kernel inputs, not constants.
 
 Determinism
 -----------
