@@ -207,3 +207,12 @@ def test_transparent_shadows_light_the_bench_behind_glass_smoothly_and_caustics_
     physical = out[True][21:27, 33:39]
     assert physical.std() / max(physical.mean(), 1e-6) > 5 * cv_lit  # the speckle it avoids
     assert np.allclose(out[True][21:27, 50:56].mean(), lit.mean(), rtol=0.05)
+
+
+def test_the_cli_refuses_a_bad_range_before_writing(tmp_path) -> None:
+    from transgrasp.cli import main
+
+    code = main(["synth", "--out", str(tmp_path / "ds"), "--scenes", "1", "--resolution", "16x12",
+                 "--set", "scene.plastic_ior_range=[1.6,1.5]"])
+    assert code == 2  # bad input
+    assert not (tmp_path / "ds").exists()

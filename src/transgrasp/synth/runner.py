@@ -29,7 +29,7 @@ from typing import Any
 from transgrasp.core.errors import InputError
 from transgrasp.core.interrupt import check_stop
 from transgrasp.core.io import discard_dir, remove_temporaries
-from transgrasp.synth.config import SynthConfig
+from transgrasp.synth.config import SynthConfig, validate_config
 from transgrasp.synth.generate import SCENARIOS, config_digest, generate_sample, sample_id
 
 __all__ = ["RunSummary", "check_output_dir", "merge_datasets", "parse_shard", "run_synth", "shard_indices"]
@@ -158,6 +158,7 @@ def run_synth(
         raise InputError(f"--workers must be a positive integer, got {workers!r}")
     if cfg.render.spp < 1:
         raise InputError(f"--spp must be a positive integer, got {cfg.render.spp}")
+    validate_config(cfg)  # before any folder is made
     out = check_output_dir(out)
     select_variant(cfg.render.variant, cfg.render.fallback_variant)
     digest = config_digest(cfg)
