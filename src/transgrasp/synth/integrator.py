@@ -113,35 +113,42 @@ def _mis(pdf_a: Any, pdf_b: Any) -> Any:
 SHADOW_HOPS = 6
 
 
+@dr.syntax
 def _shadow_transmittance(scene: Any, si: Any, ds: Any, eta_table: Any, sigma_table: Any, active: Any
                           ) -> tuple[Any, Any]:
     """Transmittance of the straight segment from ``si`` to the emitter sample ``ds`` through dielectric interfaces.
 
     Each interface passes ``1 - F`` (Fresnel at its incidence) and a segment leaving an absorbing liquid its
-    Beer–Lambert factor; an opaque surface blocks. Returns ``(transmittance, crossed an interface)``.
+    Beer–Lambert factor; an opaque surface blocks. Returns ``(transmittance, crossed an interface)``. An
+    any-hit test comes first; only the rays it stops walk the interfaces, in a loop of their own (so the
+    clear majority pays one shadow test, as before).
     """
     T = mi.Spectrum(1.0)
     through = mi.Bool(False)
-    open_ = mi.Bool(active)
     ray = si.spawn_ray_to(ds.p)
+    open_ = mi.Bool(active) & scene.ray_test(ray, active)
+    T[open_] = 0.0
     prev_p = mi.Point3f(si.p)
-    for _ in range(SHADOW_HOPS + 1):
-        s_si = scene.ray_intersect(ray, ray_flags=mi.RayFlags.All, coherent=False, active=open_)
-        hit = open_ & s_si.is_valid()
+    T_glass = mi.Spectrum(1.0)
+    hops = mi.UInt32(0)
+    while open_:
+        s_si = scene.ray_intersect(ray, ray_flags=mi.RayFlags.Minimal, coherent=False, active=open_)
+        hit = s_si.is_valid()
         sid = dr.reinterpret_array(mi.UInt32, s_si.shape)
         s_eta = dr.gather(mi.Float, eta_table, sid, hit)
         glassy = hit & (s_eta > 0)
-        T = dr.select(hit & ~glassy, 0.0, T)  # an opaque surface in the way
         sigma = dr.gather(mi.Color3f, sigma_table, sid, glassy)
-        leaving = glassy & (dr.dot(s_si.n, ray.d) > 0)
-        T = dr.select(leaving, T * dr.exp(-sigma * dr.norm(s_si.p - prev_p)), T)
-        r_i = mi.fresnel(mi.Frame3f.cos_theta(s_si.wi), dr.select(glassy, s_eta, 1.0))[0]
-        T = dr.select(glassy, T * (1.0 - r_i), T)
+        cos_i = -dr.dot(ray.d, s_si.n)  # geometric normal: the side the ray arrives from
+        leaving = glassy & (cos_i < 0)
+        T_glass[leaving] *= dr.exp(-sigma * dr.norm(s_si.p - prev_p))
+        r_i = mi.fresnel(cos_i, dr.select(glassy, s_eta, 1.0))[0]
+        T_glass[glassy] *= 1.0 - r_i
         through |= glassy
-        prev_p = dr.select(glassy, s_si.p, prev_p)
-        ray = dr.select(glassy, s_si.spawn_ray_to(ds.p), ray)
-        open_ = glassy
-    T = dr.select(open_, 0.0, T)  # still inside glass after the last hop: count it as blocked
+        T[~hit] = T_glass  # past the last interface the way is clear (the any-hit test saw only glass)
+        prev_p[glassy] = s_si.p
+        ray[glassy] = s_si.spawn_ray_to(ds.p)
+        hops += 1
+        open_ = glassy & (hops <= SHADOW_HOPS)  # an opaque hit, or too many interfaces: T stays 0
     return T, through
 
 
