@@ -128,7 +128,9 @@ render:
   rr_depth: 3
   firefly_filter: true
   firefly_ratio: 4.0
+  caustics: false
   glass_denoise_strength: 0.0
+  glass_denoise_margin_px: 12.0
 camera:
   exposure_ev_range:
   - -0.7
