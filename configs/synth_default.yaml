@@ -129,6 +129,7 @@ render:
   firefly_filter: true
   firefly_ratio: 4.0
   caustics: false
+  backdrop_indirect: false
   glass_denoise_strength: 0.0
   glass_denoise_margin_px: 12.0
 camera:

@@ -145,6 +145,10 @@ class RenderConfig:
     """Trace light through glass physically (shadow rays stop at glass; focused light on the bench, but a
     salt-and-pepper speckle on and around every vessel at practical spp). False: shadow rays pass glass with
     its Fresnel transmittance and caustic paths are not counted (smooth glass shadows); JIT variants only."""
+    backdrop_indirect: bool = False
+    """Let paths bounce on in the room behind the bench after a non-specular bounce (complete, but about twice the
+    render time of a one-vessel scene). False: the room is seen directly and through glass, lit by the lights and
+    windows, but its light bounced onto the bench is left out; JIT variants only."""
     glass_denoise_strength: float = 0.0
     """Non-local-means strength (``h`` of ``cv2.fastNlMeansDenoisingColored``, 8-bit units) applied only on and
     around transparent objects, so path-tracing speckle on glass is not a cue; 0 = off."""

@@ -104,7 +104,8 @@ def generate_sample(
         reserve_bsdfs(bsdf_capacity(cfg.scene))  # same BSDF instances in every scene: one kernel for all
         rgb_lin, gt = render_views(pieces, scene.lighting, intr, scene.T_world_cam, spp=cfg.render.spp,
                                    seed=render_seed, max_depth=cfg.render.max_depth, rr_depth=cfg.render.rr_depth,
-                                   shape_slots=piece_capacity(cfg.scene), caustics=cfg.render.caustics)
+                                   shape_slots=piece_capacity(cfg.scene), caustics=cfg.render.caustics,
+                                   backdrop_indirect=cfg.render.backdrop_indirect)
     else:
         rgb_lin = np.full((height, width, 3), 0.18, dtype=np.float32)
         gt = render_ground_truth(pieces, intr, scene.T_world_cam)
@@ -143,7 +144,7 @@ def generate_sample(
         "randomisation": {"scene": scene.record, "camera": cam_record, "sensor": draws, "render_seed": render_seed},
         "render": {"variant": variant, "spp": int(cfg.render.spp) if render_rgb else 0,
                    "max_depth": int(cfg.render.max_depth), "rr_depth": int(cfg.render.rr_depth),
-                   "caustics": bool(cfg.render.caustics),
+                   "caustics": bool(cfg.render.caustics), "backdrop_indirect": bool(cfg.render.backdrop_indirect),
                    "firefly_filter": {"enabled": bool(cfg.render.firefly_filter and render_rgb),
                                       "ratio": float(cfg.render.firefly_ratio), "pixels_replaced": fireflies},
                    "glass_denoise": {"strength": float(cfg.render.glass_denoise_strength) if render_rgb else 0.0,

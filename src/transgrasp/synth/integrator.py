@@ -83,8 +83,8 @@ def interface_tables(scene: Any, interfaces: dict[str, tuple[float, np.ndarray, 
             medium on the interior side (0 for glass), ``alpha`` the GGX roughness (0 = smooth).
 
     Returns:
-        ``eta`` (N,) float32 (0 = not an interface: use the shape's BSDF), ``sigma`` (3, N) float32
-        and ``alpha`` (N,) float32.
+        ``eta`` (N,) float32 (0 = not an interface: use the shape's BSDF; negative = a backdrop shape,
+        where paths end after a non-specular bounce), ``sigma`` (3, N) float32 and ``alpha`` (N,) float32.
     """
     shapes = list(scene.shapes())
     ids = [shape_registry_id(s) for s in shapes]
@@ -195,7 +195,9 @@ def _radiance(scene: Any, sampler: Any, ray: Any, eta_table: Any, sigma_table: A
         ds = mi.DirectionSample3f(scene, si=si, ref=prev_si)
         em_pdf = scene.pdf_emitter_direction(prev_si, ds, ~prev_delta)
         L += dr.select(via_glass & drop_caustic_paths, 0.0, beta * _mis(prev_pdf, em_pdf) * ds.emitter.eval(si, active))
-        active_next = active & valid & (depth + 1 < max_depth)
+        # the room behind the bench (eta < 0) is seen directly and through glass, but a path that meets it after a
+        # non-specular bounce ends there: its light on the bench is left out (the room would double the path lengths)
+        active_next = active & valid & (depth + 1 < max_depth) & ~((iface_eta < 0) & from_diffuse)
         iface = iface_eta > 0
         # dielectric interface: reflect with the Fresnel reflectance about the (micro)normal m, else refract
         u_m = sampler.next_2d(active_next)

@@ -131,6 +131,8 @@ class RenderPiece:
         uv: optional (V, 2) texture coordinates.
         medium: optional ``{"sigma_a_per_m": (3,)}`` absorbing interior medium (Beer–Lambert).
         see_through: True for pieces a stereo IR projector sees through (glass, clear or tinted liquid).
+        backdrop: True for the room behind the bench (floor, walls, furniture): in the JIT renderer a path
+            ends where it meets one after a non-specular bounce, unless ``backdrop_indirect`` is asked for.
     """
 
     name: str
@@ -142,6 +144,7 @@ class RenderPiece:
     uv: np.ndarray | None = None
     medium: dict[str, Any] | None = None
     see_through: bool = False
+    backdrop: bool = False
 
 
 @dataclass
@@ -603,6 +606,7 @@ def render_views(
     rr_depth: int = 5,
     shape_slots: int = 0,
     caustics: bool = False,
+    backdrop_indirect: bool = False,
 ) -> tuple[np.ndarray, GroundTruth]:
     """Path-traced linear RGB radiance (H, W, 3) float32 and the ground truth, from one loaded scene.
 
@@ -611,7 +615,8 @@ def render_views(
     many meshes (the most a run's scenes have) so all of them share one compiled kernel;
     0 rounds up to a multiple of 8. ``caustics``: in the JIT variants, trace light through glass
     physically instead of the default transparent shadows (:mod:`transgrasp.synth.integrator`); the
-    scalar fallback always traces it physically.
+    scalar fallback always traces it physically. ``backdrop_indirect``: let paths go on bouncing in the
+    room (pieces with ``backdrop``) after a non-specular bounce; by default they end there.
     """
     import mitsuba as mi
 
@@ -627,6 +632,8 @@ def render_views(
         from transgrasp.synth.integrator import interface_tables, render_radiance
 
         interfaces = {p.name: _interface_entry(p) for p in pieces if _is_interface(p)}
+        if not backdrop_indirect:  # eta < 0 marks a backdrop shape for the integrator
+            interfaces.update({p.name: (-1.0, np.zeros(3), 0.0) for p in pieces if p.backdrop and not _is_interface(p)})
         eta, sigma, alpha = interface_tables(scene, interfaces)
         with dr.scoped_set_flag(dr.JitFlag.PacketOps, False):  # see the kernel-reuse note
             rgb = render_radiance(scene, _sensor(scene, "sensor_rgb"), eta, sigma, width=W, height=H, spp=spp,

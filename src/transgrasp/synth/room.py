@@ -201,12 +201,13 @@ def lab_world_pieces(rng: np.random.Generator, cfg: SceneConfig, T_world_cam: Ri
     floor.apply_translation(world(wall_along - 8.0 + 0.05, 0.0, floor_z - 0.01))
     floor_rgb = rng.uniform(0.15, 0.6) * (1.0 + rng.uniform(-0.15, 0.15, 3))
     pieces.append(render_piece("room_floor", 0, floor, coated(np.clip(floor_rgb, 0, 1), float(rng.uniform(0.05, 0.4))),
-                               smooth=False))
+                               smooth=False, backdrop=True))
     wall_h = float(rng.uniform(2.6, 3.6))
     wall = trimesh.creation.box([0.1, 16.0, wall_h])
     wall.apply_transform(_pose(R, world(wall_along + 0.05, 0.0, floor_z + wall_h / 2)))
     wall_rgb = np.clip(rng.uniform(0.5, 0.95) * (1.0 + rng.uniform(-0.08, 0.08, 3)), 0, 1)
-    pieces.append(render_piece("room_wall", 0, wall, coated(wall_rgb, float(rng.uniform(0.3, 0.8))), smooth=False))
+    pieces.append(render_piece("room_wall", 0, wall, coated(wall_rgb, float(rng.uniform(0.3, 0.8))), smooth=False,
+                               backdrop=True))
     # room objects between the bench's far edge and the wall, 1-4 m from the camera
     n_obj = int(rng.integers(lab.room_objects[0], lab.room_objects[1] + 1))
     half_fov = float(np.arctan(intrinsics.width / (2.0 * intrinsics.fx)))
@@ -227,7 +228,7 @@ def lab_world_pieces(rng: np.random.Generator, cfg: SceneConfig, T_world_cam: Ri
         for k, (mesh, bsdf) in enumerate(parts[:MAX_ROOM_PARTS]):
             mesh = mesh.copy()
             mesh.apply_transform(T)
-            pieces.append(render_piece(f"room{i}_part{k}", 0, mesh, bsdf, smooth=False))
+            pieces.append(render_piece(f"room{i}_part{k}", 0, mesh, bsdf, smooth=False, backdrop=True))
         objects.append({"kind": kind, "along_m": a, "side_m": float(b)})
     # windows in the back wall: panels emitting towards the bench
     windows: list[tuple[np.ndarray, tuple[float, float], np.ndarray]] = []
