@@ -124,6 +124,8 @@ def test_lab_off_gives_the_earlier_table_and_no_room() -> None:
     cfg.scene.lab.enabled = True
     scene = _scene(cfg, 0)
     assert {"table", "room_floor", "room_wall"} <= {p.name for p in scene.background}
+    for p in scene.background:  # the room is a backdrop (paths end there after a diffuse bounce), the bench is not
+        assert p.backdrop == p.name.startswith("room")
 
 
 @pytest.mark.parametrize(

@@ -193,6 +193,8 @@ def lab_world_pieces(rng: np.random.Generator, cfg: SceneConfig, T_world_cam: Ri
     texels = float(rng.uniform(*lab.texels_per_m_range))
     rel = np.asarray(slab.vertices) - np.array([target[0], target[1], 0.0])
     uv = np.stack([rel @ d, rel @ s], axis=1) * texels / cfg.texture_size
+    if bench_record["material"] == "wood":  # the texture's rings run along its x: stretch them into long grain
+        uv[:, 0] *= 0.2
     pieces = [RenderPiece("table", 0, np.asarray(slab.vertices, dtype=np.float64), np.asarray(slab.faces),
                           bench_bsdf, uv=uv)]
     # floor and back wall
