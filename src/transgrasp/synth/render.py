@@ -20,10 +20,12 @@ Integrators
 In the JIT variants (``llvm_ad_rgb``) the RGB pass is :mod:`transgrasp.synth.integrator`: a
 path tracer that handles the smooth dielectric interfaces itself (IOR and liquid absorption
 read from per-shape tables, Beer–Lambert analytic) so one compiled kernel serves every scene;
-there the dielectric pieces carry a shared placeholder BSDF and media are not attached. The
+there the dielectric pieces carry a shared placeholder BSDF and media are not attached; its
+shadow rays pass glass unless ``caustics`` is asked for (see the integrator's notes). The
 ``scalar_rgb`` fallback uses Mitsuba's ``path`` (``volpath`` with the homogeneous media when
-a liquid absorbs). Scalar parameters of the remaining plugins (roughness, emitter scale,
-panel poses) are made opaque after loading, so they are kernel inputs, not constants.
+a liquid absorbs; ``roughdielectric`` for a hazy plastic), which always traces caustics.
+Scalar parameters of the remaining plugins (roughness, emitter scale, panel poses) are made
+opaque after loading, so they are kernel inputs, not constants.
 
 Determinism
 -----------
@@ -129,6 +131,8 @@ class RenderPiece:
         uv: optional (V, 2) texture coordinates.
         medium: optional ``{"sigma_a_per_m": (3,)}`` absorbing interior medium (Beer–Lambert).
         see_through: True for pieces a stereo IR projector sees through (glass, clear or tinted liquid).
+        backdrop: True for the room behind the bench (floor, walls, furniture): in the JIT renderer a path
+            ends where it meets one after a non-specular bounce, unless ``backdrop_indirect`` is asked for.
     """
 
     name: str
@@ -140,6 +144,7 @@ class RenderPiece:
     uv: np.ndarray | None = None
     medium: dict[str, Any] | None = None
     see_through: bool = False
+    backdrop: bool = False
 
 
 @dataclass
@@ -252,7 +257,8 @@ _POOLED_PARAMS: dict[str, tuple[str, ...]] = {
     "diffuse": ("reflectance",),
 }
 _SHAPE_BUCKET = 8
-_PANEL_SLOTS = 3
+#: Emitter panels every JIT scene has (ceiling panels, lab windows, dark spares): one count, one kernel.
+_PANEL_SLOTS = 5
 #: Far below the table, where no camera or light path goes (metres).
 _HIDDEN_Z_M = -50.0
 _POOL: dict[tuple[str, str], list[Any]] = {}
@@ -363,11 +369,18 @@ def _is_interface(piece: RenderPiece) -> bool:
     return piece.bsdf.get("type") == "dielectric"
 
 
-def _interface_entry(piece: RenderPiece) -> tuple[float, np.ndarray]:
-    """``(int_ior / ext_ior, sigma_a of the interior)`` of a dielectric piece."""
+def _interface_entry(piece: RenderPiece) -> tuple[float, np.ndarray, float]:
+    """``(int_ior / ext_ior, sigma_a of the interior, GGX alpha)`` of a dielectric piece."""
     eta = float(piece.bsdf.get("int_ior", 1.5046)) / float(piece.bsdf.get("ext_ior", 1.000277))
     sigma = np.zeros(3) if piece.medium is None else np.asarray(piece.medium["sigma_a_per_m"], dtype=np.float64)
-    return eta, sigma
+    return eta, sigma, float(piece.bsdf.get("alpha", 0.0))
+
+
+def _scalar_bsdf(spec: dict[str, Any]) -> dict[str, Any]:
+    """A dielectric with a non-zero ``alpha`` is Mitsuba's ``roughdielectric`` (GGX) in the scalar fallback."""
+    if spec.get("type") == "dielectric" and float(spec.get("alpha", 0.0)) > 0:
+        return {**spec, "type": "roughdielectric", "distribution": "ggx"}
+    return {k: v for k, v in spec.items() if not (k == "alpha" and spec.get("type") == "dielectric")}
 
 
 def _check_piece(piece: RenderPiece) -> tuple[np.ndarray, np.ndarray]:
@@ -525,7 +538,7 @@ def _load_scene(pieces: list[RenderPiece], intrinsics: CameraIntrinsics, T_world
     if not jit:
         scene_dict.update(_emitters(lighting))
         for piece in pieces:
-            scene_dict[piece.name] = _mesh(piece, mi.load_dict(_resolve(piece.bsdf)), _medium(piece))
+            scene_dict[piece.name] = _mesh(piece, mi.load_dict(_resolve(_scalar_bsdf(piece.bsdf))), _medium(piece))
         return mi.load_dict(scene_dict, optimize=False)
     # at least one dark slot: its zero sampling weight keeps Mitsuba on its weighted emitter
     # distribution (with all weights equal it switches to a uniform choice: another kernel)
@@ -592,13 +605,18 @@ def render_views(
     max_depth: int = 12,
     rr_depth: int = 5,
     shape_slots: int = 0,
+    caustics: bool = False,
+    backdrop_indirect: bool = False,
 ) -> tuple[np.ndarray, GroundTruth]:
     """Path-traced linear RGB radiance (H, W, 3) float32 and the ground truth, from one loaded scene.
 
     Deterministic for a seed. ``max_depth`` is the longest path (vertices), ``rr_depth`` the
     depth after which Russian roulette may end paths. ``shape_slots``: pad the scene to this
     many meshes (the most a run's scenes have) so all of them share one compiled kernel;
-    0 rounds up to a multiple of 8.
+    0 rounds up to a multiple of 8. ``caustics``: in the JIT variants, trace light through glass
+    physically instead of the default transparent shadows (:mod:`transgrasp.synth.integrator`); the
+    scalar fallback always traces it physically. ``backdrop_indirect``: let paths go on bouncing in the
+    room (pieces with ``backdrop``) after a non-specular bounce; by default they end there.
     """
     import mitsuba as mi
 
@@ -614,10 +632,12 @@ def render_views(
         from transgrasp.synth.integrator import interface_tables, render_radiance
 
         interfaces = {p.name: _interface_entry(p) for p in pieces if _is_interface(p)}
-        eta, sigma = interface_tables(scene, interfaces)
+        if not backdrop_indirect:  # eta < 0 marks a backdrop shape for the integrator
+            interfaces.update({p.name: (-1.0, np.zeros(3), 0.0) for p in pieces if p.backdrop and not _is_interface(p)})
+        eta, sigma, alpha = interface_tables(scene, interfaces)
         with dr.scoped_set_flag(dr.JitFlag.PacketOps, False):  # see the kernel-reuse note
             rgb = render_radiance(scene, _sensor(scene, "sensor_rgb"), eta, sigma, width=W, height=H, spp=spp,
-                                  seed=seed, max_depth=max_depth, rr_depth=rr_depth)
+                                  seed=seed, max_depth=max_depth, rr_depth=rr_depth, alpha=alpha, caustics=caustics)
     else:
         sx, sy = spp_grid(spp)
         integrator = mi.load_dict({"type": "volpath" if any(p.medium is not None for p in pieces) else "path",
