@@ -172,8 +172,10 @@ def test_glass_evidence_missing_seen_through_and_the_bench_baseline(world):
     radial = np.linalg.norm(rel - np.outer(rel @ world["up"], world["up"]), axis=1)
     assert st.missing == 0.0 and st.behind == pytest.approx(float((radial > R).mean()), abs=0.03)
     # seen through is glass only where it dominates (either side of the threshold)
-    assert st.is_glass(replace(CFG, recover_min_see_through=st.behind - 0.02))
-    assert not st.is_glass(replace(CFG, recover_min_see_through=st.behind + 0.02))
+    on = replace(CFG, recover_see_through=True)
+    assert st.is_glass(replace(on, recover_min_see_through=st.behind - 0.02))
+    assert not st.is_glass(replace(on, recover_min_see_through=st.behind + 0.02))
+    assert not st.is_glass(replace(CFG, recover_min_see_through=st.behind - 0.02))  # off by default
     # the baseline: how often the bench at that depth loses a return (3% drawn), objects excluded
     share = bench_missing_share(world["glass"], K_D435, plane, float(np.median(world["front"][world["sil"]])),
                                 world["sil"], CFG)

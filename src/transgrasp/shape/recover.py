@@ -238,10 +238,11 @@ class GlassEvidence:
 
     def is_glass(self, cfg: VerifyConfig) -> bool:
         """Whether the sensor saw the silhouette as glass: it lost clearly more returns there than on the bench
-        (``recover_min_glass_share``; the D435's and the Kinect's tell), or most returns there are the bench seen
-        through it (``recover_min_see_through``; a D415's). A model a little off an opaque object also finds bench
-        returns inside its silhouette (up to 46% measured), so those count only when they dominate."""
-        return self.excess_missing >= cfg.recover_min_glass_share or self.behind >= cfg.recover_min_see_through
+        at that depth (``recover_min_glass_share``; the D435's and the Kinect's tell); with
+        ``recover_see_through`` also when most returns there are the bench seen through it (a D415's)."""
+        if self.excess_missing >= cfg.recover_min_glass_share:
+            return True
+        return cfg.recover_see_through and self.behind >= cfg.recover_min_see_through
 
 
 def glass_evidence(

@@ -130,10 +130,14 @@ class VerifyConfig:
     recover_min_glass_share: float = 0.10
     """A proposal is kept when its model's silhouette (``recover_inset_m`` inside it) lost at least this much more
     of its returns than the bench at that depth does (measured: opaque proposals on 30 synthetic clutter frames and
-    the Kinect desk 0.08 at most; Tracebot containers 0.15-0.40; the detector ignores opaque things on purpose) ..."""
-    recover_min_see_through: float = 0.5
-    """... or when at least this share of it returns the bench beyond the model's back (glass seen through, as a
-    D415 does: the ClearGrasp glass 0.75; opaque proposals up to 0.46, from models a little off their object)."""
+    the Kinect desk 0.08 at most; Tracebot containers 0.15-0.40; the detector ignores opaque things on purpose)."""
+    recover_see_through: bool = False
+    """Also keep a proposal when most of it returns the bench beyond the model's back (``recover_min_see_through``):
+    glass seen through, as a D415 sees the ClearGrasp glass (0.75). Off by default: on the Kinect desk a wall
+    rising from the bench's back edge, modelled lying in front of it, showed 0.46-0.5 (its foot returns lie
+    within the bench's noise), and a model a little off an opaque object finds such returns too."""
+    recover_min_see_through: float = 0.6
+    """See ``recover_see_through``."""
 
 
 @dataclass(frozen=True)
