@@ -54,7 +54,7 @@ from transgrasp.grasp import (
     score_grasps,
     vessel_com,
 )
-from transgrasp.shape import NoModel, RevolutionModel, ShapeConfig, fit_object_model
+from transgrasp.shape import NoModel, ObjectModel, ShapeConfig, fit_object_model
 from transgrasp.shape.consistency import run_consistency
 from transgrasp.shape.verify import VerifyConfig
 
@@ -144,7 +144,7 @@ class ObjectResult:
     geometry: ObjectGeometry | None = None
     scored: ScoredGrasps | None = None
     choice: Grasp | Refusal | None = None
-    model: RevolutionModel | NoModel | None = None
+    model: ObjectModel | NoModel | None = None
     """The one-view object model, or why there is none (None: not attempted)."""
     members: list[int] = field(default_factory=list)
     """The detector's instances this object was made of (more than one: fragments or duplicates merged); empty
@@ -406,13 +406,13 @@ class Pipeline:
             if depth.shape != frame.shape:
                 raise InputError(f"given depth is {depth.shape} but the frame is {frame.shape}")
             depth, _ = validate_depth_m(depth, name="given depth_m")  # a second input: checked where it enters
-        elif self.config.depth == "model" and len(inst) and all(isinstance(o.model, RevolutionModel) for o in objects):
+        elif self.config.depth == "model" and len(inst) and all(isinstance(o.model, ObjectModel) for o in objects):
             depth = raw  # every mask is explained by its model (below): there is nothing left to fill
         else:
             masks = inst.masks if len(inst) else None
             if self.config.depth == "model" and masks is not None:
                 # only the masks without a model need the fallback
-                masks = masks[[not isinstance(o.model, RevolutionModel) for o in objects]]
+                masks = masks[[not isinstance(o.model, ObjectModel) for o in objects]]
             if mode == "classical":
                 from transgrasp.depth.classical import ClassicalCompleter
 
@@ -426,7 +426,7 @@ class Pipeline:
         if self.config.depth == "model":
             depth = np.array(depth, dtype=np.float32, copy=True)
             for obj in objects:
-                if not isinstance(obj.model, RevolutionModel):
+                if not isinstance(obj.model, ObjectModel):
                     continue
                 mask = inst.masks[obj.index]
                 rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
@@ -526,7 +526,7 @@ class Pipeline:
         # every mask's occluders are the other masks; merging fragments leaves the union of all masks as it is
         occupied = np.asarray(inst.masks.any(axis=0), dtype=bool)
 
-        def fit(mask: np.ndarray, occupied: np.ndarray = occupied) -> RevolutionModel | NoModel:
+        def fit(mask: np.ndarray, occupied: np.ndarray = occupied) -> ObjectModel | NoModel:
             others = occupied & ~mask
             return fit_object_model(mask, frame.intrinsics, table, depth_m=frame.depth_m,
                                     occluders=others if others.any() else None, cfg=cfg.shape)
@@ -650,7 +650,7 @@ class Pipeline:
                 up = table.normal if table is not None else None
                 extra = []
                 for obj in objects:
-                    if isinstance(obj.model, RevolutionModel):
+                    if isinstance(obj.model, ObjectModel):
                         # the model's whole surface: its unseen back is an obstacle for the other objects' grasps
                         pts, nrm = obj.model.surface(step_m=cfg.model_surface_step_m)
                         obj.cloud = PointCloud(pts, nrm, "cam")
@@ -690,7 +690,7 @@ class Pipeline:
                     if liquids is not None and obj.index in liquids:
                         vessel, fill = liquids[obj.index]
                         com = vessel_com(obj.geometry, vessel, fill)
-                    model = obj.model if isinstance(obj.model, RevolutionModel) else None
+                    model = obj.model if isinstance(obj.model, ObjectModel) else None
                     obj.scored = score_grasps(
                         cands, obj.cloud, obj.geometry, cfg.refine, scene_points=scene_points, table=table, com=com,
                         contact_observed=None if model is None else model.observed,

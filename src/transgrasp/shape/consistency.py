@@ -35,13 +35,13 @@ import numpy as np
 from scipy import ndimage
 
 from transgrasp.core.camera import CameraIntrinsics
-from transgrasp.shape.model import NoModel, RevolutionModel
+from transgrasp.shape.model import NoModel, ObjectModel, RevolutionModel
 from transgrasp.shape.recover import glass_evidence, propose_from_depth
 from transgrasp.shape.verify import VerifyConfig, check_model, precheck_mask, same_object
 
 __all__ = ["Detection", "run_consistency"]
 
-FitFn = Callable[[np.ndarray, np.ndarray], "RevolutionModel | NoModel"]
+FitFn = Callable[[np.ndarray, np.ndarray], "ObjectModel | NoModel"]
 """``fit(mask, occupied)``: the model of ``mask``, the other objects being ``occupied & ~mask`` (its occluders)."""
 
 
@@ -63,7 +63,7 @@ class Detection:
     mask: np.ndarray
     score: float
     label: int
-    model: RevolutionModel | NoModel | None
+    model: ObjectModel | NoModel | None
     members: list[int] = field(default_factory=list)
     amodal: np.ndarray | None = None
     repaired: bool = False
@@ -73,7 +73,7 @@ class Detection:
 def _rank(d: Detection) -> float:
     """Detector confidence x how well one vessel explains the mask: which of two duplicates to keep."""
     confidence = d.score if d.source == "detector" else 1.0  # proposals from the depth have no score
-    return confidence * (d.model.iou if isinstance(d.model, RevolutionModel) else 0.0)
+    return confidence * (d.model.iou if isinstance(d.model, ObjectModel) else 0.0)
 
 
 def _box_list(mask: np.ndarray) -> list[float]:
@@ -143,7 +143,7 @@ def run_consistency(
         for d in kept:
             if (_grow(d.mask, 4) & dropped).any():
                 model = fit(d.mask, objects)
-                if isinstance(model, RevolutionModel) and check_model(
+                if isinstance(model, ObjectModel) and check_model(
                         model, d.mask, depth_m, intrinsics, cfg, plane, objects) is None:
                     d.model = model
     if rejected:
@@ -184,7 +184,7 @@ def _recover(
     found = []
     for d in dets:
         if not isinstance(d.model, RevolutionModel):
-            continue
+            continue  # glass evidence is judged on solids of revolution only: recovered boxes are not kept
         if check_model(d.model, d.mask, depth_m, intrinsics, cfg, plane, occ) is not None:
             continue
         if glass_evidence(d.model, depth_m, intrinsics, cfg, occupied=occ, plane=plane).share >= cfg.recover_min_glass_share:
@@ -225,11 +225,11 @@ def _merge(
         for i in range(len(dets)):
             for j in range(i + 1, len(dets)):
                 a, b = dets[i], dets[j]
-                same = (isinstance(a.model, RevolutionModel) and isinstance(b.model, RevolutionModel)
+                same = (isinstance(a.model, ObjectModel) and isinstance(b.model, ObjectModel)
                         and same_object(a.model, b.model, cfg))
                 overlap = _overlap(a.mask, b.mask)
-                if overlap > cfg.duplicate_overlap and (same or not isinstance(a.model, RevolutionModel)
-                                                         or not isinstance(b.model, RevolutionModel)):
+                if overlap > cfg.duplicate_overlap and (same or not isinstance(a.model, ObjectModel)
+                                                         or not isinstance(b.model, ObjectModel)):
                     # one object detected twice: keep the better-explained, more confident one as it is
                     keep, drop = (a, b) if _rank(a) >= _rank(b) else (b, a)
                     keep.members += drop.members
@@ -243,8 +243,8 @@ def _merge(
                 budget -= 1
                 union = a.mask | b.mask
                 m_union = fit(union, occ)
-                parts = [m.iou if isinstance(m, RevolutionModel) else 0.0 for m in (a.model, b.model)]
-                if not isinstance(m_union, RevolutionModel) or (
+                parts = [m.iou if isinstance(m, ObjectModel) else 0.0 for m in (a.model, b.model)]
+                if not isinstance(m_union, ObjectModel) or (
                         not same and m_union.iou < max(cfg.min_iou, max(parts))):
                     continue
                 if check_model(m_union, union, depth_m, intrinsics, cfg, plane, occ) is not None:
@@ -265,7 +265,7 @@ def _repair(kept: list[Detection], intrinsics: CameraIntrinsics, cfg: VerifyConf
     """Replace well-explained masks by their models' silhouettes, modal (nearer kept objects cut them)."""
     depth: list[np.ndarray | None] = []
     for d in kept:
-        if isinstance(d.model, RevolutionModel) and d.model.iou >= cfg.repair_min_iou:
+        if isinstance(d.model, ObjectModel) and d.model.iou >= cfg.repair_min_iou:
             z, _ = d.model.render(intrinsics)
             depth.append(z if (z > 0).any() else None)
         else:

@@ -31,14 +31,16 @@ Mendonça & Cipolla 2004; Colombo, Del Bimbo & Pernici 2005); here the support p
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Protocol
+from typing import Literal, Protocol, TypeVar
 
 import numpy as np
 from scipy import ndimage
 
 from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.errors import InputError
-from transgrasp.shape.model import NoModel, Quality, RevolutionModel, orthonormal_pair
+from transgrasp.shape.model import NoModel, ObjectModel, Quality, RevolutionModel, orthonormal_pair
+
+_M = TypeVar("_M", bound=ObjectModel)
 
 __all__ = ["PlaneLike", "ShapeConfig", "Silhouette", "bridge_dips", "fit_object_model", "fit_standing_revolution",
            "prepare_silhouette", "scale_from_returns"]
@@ -111,6 +113,16 @@ class ShapeConfig:
     """... ``fair`` at or above this, ``poor`` below."""
     min_iou: float = 0.50
     """Below this there is no model (``poor_fit``)."""
+    fallback: Literal["box", "off"] = "box"
+    """When no solid of revolution explains the mask to ``box_below_iou``, fit an upright box too
+    (:func:`transgrasp.shape.box.fit_standing_box`: a square media bottle, a box) and keep it when it explains the
+    mask to ``good_iou`` and by ``box_iou_margin`` better. ``off``: solids of revolution only."""
+    box_below_iou: float = 0.97
+    """The box is tried only below this solid-of-revolution IoU. A solid of revolution explains a rendered square
+    bottle's silhouette to 0.86-0.95 (the box: 0.99+), a rendered cylinder to 0.96-0.99."""
+    box_iou_margin: float = 0.03
+    """The box must beat the solid of revolution's IoU by this (a box explains a cylinder seen from low to 0.98,
+    a solid of revolution the same cylinder to 0.99)."""
 
 
 def _boundary_midpoints(inside: np.ndarray, blocked: np.ndarray) -> np.ndarray:
@@ -486,8 +498,8 @@ def fit_standing_revolution(
 
 
 def scale_from_returns(
-    model: RevolutionModel, sil: Silhouette, depth_m: np.ndarray | None, K: CameraIntrinsics, cfg: ShapeConfig
-) -> tuple[RevolutionModel, int, float, tuple[np.ndarray, np.ndarray] | None]:
+    model: _M, sil: Silhouette, depth_m: np.ndarray | None, K: CameraIntrinsics, cfg: ShapeConfig
+) -> tuple[_M, int, float, tuple[np.ndarray, np.ndarray] | None]:
     """Scale ``model`` about the camera by the front of the depth returns that agree with it.
 
     Returns ``(model, n_agree, residual_m, (raw (N,), rays (N, 3)) or None)``: the sampled returns for later
@@ -519,7 +531,7 @@ def scale_from_returns(
         agree = np.isfinite(t_s) & (np.abs(raw - np.where(np.isfinite(t_s), t_s, 0)) <= cfg.agree_m)
         residual = float(np.median(np.abs(raw[agree] - t_s[agree]))) if agree.any() else float("nan")
         if scale != 1.0:
-            model = model.scaled_about_camera(scale)
+            model = model.scaled_about_camera(scale)  # type: ignore[assignment]
     return model, n_agree, residual, (raw, rays)
 
 
@@ -571,13 +583,40 @@ def fit_object_model(
     depth_m: np.ndarray | None = None,
     occluders: np.ndarray | None = None,
     cfg: ShapeConfig | None = None,
-) -> RevolutionModel | NoModel:
+) -> ObjectModel | NoModel:
     """The best one-view model of ``mask``: standing or lying (``try_lying``), the one whose silhouette explains
     the mask better (lying by a margin). A tube lying with its axis toward the camera looks like a vessel standing
-    there and is taken for one: a known limit of one view."""
+    there and is taken for one: a known limit of one view. When neither solid of revolution explains the mask to
+    ``cfg.box_below_iou``, an upright box is tried (``cfg.fallback``) and kept if it explains the mask to
+    ``good_iou`` and by ``box_iou_margin`` better than the solid of revolution (or there is none)."""
+    cfg = cfg or ShapeConfig()
+    best = _fit_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
+    if cfg.fallback == "off" or (isinstance(best, RevolutionModel) and best.iou >= cfg.box_below_iou):
+        return best
+    if isinstance(best, NoModel) and best.code in ("too_small", "no_plane"):
+        return best  # nothing a box would change
+    from transgrasp.shape.box import fit_standing_box
+
+    box = fit_standing_box(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
+    if isinstance(box, NoModel) or box.iou < cfg.good_iou:
+        return best
+    if isinstance(best, RevolutionModel) and box.iou < best.iou + cfg.box_iou_margin:
+        return best
+    return box
+
+
+def _fit_revolution(
+    mask: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    plane: PlaneLike,
+    *,
+    depth_m: np.ndarray | None,
+    occluders: np.ndarray | None,
+    cfg: ShapeConfig,
+) -> RevolutionModel | NoModel:
+    """The better of the standing and the lying solid of revolution (see :func:`fit_object_model`)."""
     from transgrasp.shape.lying import fit_lying_revolution
 
-    cfg = cfg or ShapeConfig()
     standing = fit_standing_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
     if not cfg.try_lying or (
         isinstance(standing, RevolutionModel) and standing.iou >= cfg.good_iou + cfg.lying_iou_margin

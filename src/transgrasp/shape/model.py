@@ -25,6 +25,7 @@ depth and the analytic outward normal.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
@@ -34,7 +35,7 @@ from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.errors import InputError
 from transgrasp.geometry.fitting import ObjectGeometry
 
-__all__ = ["NoModel", "RevolutionModel", "orthonormal_pair"]
+__all__ = ["NoModel", "ObjectModel", "RevolutionModel", "orthonormal_pair"]
 
 Quality = Literal["good", "fair", "poor"]
 
@@ -60,8 +61,135 @@ class NoModel:
         return {"model": None, "code": self.code, "reason": self.reason}
 
 
+class ObjectModel(ABC):
+    """What every one-view object model offers the pipeline, the consistency stage and the grasp path.
+
+    A closed solid standing (or lying) on the support plane, in the camera frame: its ray cast (:meth:`intersect`,
+    from which :meth:`render`, :meth:`observed` and :meth:`project_bbox` follow), its whole surface with outward
+    normals, the object frame for the grasp refiner, its fit record, and the sizes the plausibility checks use
+    (``height_m`` along ``axis`` from ``foot``; ``body_radius_m`` and ``max_radius_m`` across it).
+    Implementations: :class:`RevolutionModel`, :class:`transgrasp.shape.box.BoxModel`.
+    """
+
+    axis: np.ndarray
+    """(3,) unit "up" direction of the model (the bench normal for a standing one)."""
+    foot: np.ndarray
+    """(3,) metres: the axis point at height 0 (on the bench for a standing model)."""
+    pose: Literal["standing", "lying"]
+    frame: str
+    iou: float
+    scale: float
+    n_agree: int
+    residual_m: float
+    quality: Quality
+    notes: tuple[str, ...]
+
+    @property
+    @abstractmethod
+    def height_m(self) -> float:
+        """Extent along ``axis`` from ``foot``."""
+
+    @property
+    @abstractmethod
+    def max_radius_m(self) -> float:
+        """The largest distance of the solid from its axis."""
+
+    @property
+    @abstractmethod
+    def body_radius_m(self) -> float:
+        """The typical half-width across the axis (what the catalogue's radius range is checked against)."""
+
+    @property
+    @abstractmethod
+    def centre(self) -> np.ndarray:
+        """(3,) the axis point at mid-height."""
+
+    @abstractmethod
+    def volume_m3(self) -> float:
+        """Volume of the solid."""
+
+    @abstractmethod
+    def volume_centroid(self) -> np.ndarray:
+        """(3,) the centroid of the solid."""
+
+    @abstractmethod
+    def scaled_about_camera(self, s: float) -> ObjectModel:
+        """The model scaled by ``s`` about the camera centre: same silhouette, every depth times ``s``."""
+
+    @abstractmethod
+    def to_geometry(self) -> ObjectGeometry:
+        """The object frame the grasp refiner uses."""
+
+    @abstractmethod
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready record of the model and its fit."""
+
+    @abstractmethod
+    def surface(self, step_m: float = 0.002) -> tuple[np.ndarray, np.ndarray]:
+        """``(points (N, 3), outward unit normals (N, 3))`` on the whole closed surface, about ``step_m`` apart."""
+
+    @abstractmethod
+    def intersect(self, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest hit of rays ``t · rays[i]`` (z = 1, so ``t`` is planar depth): ``(t (N,), normals (N, 3))``,
+        ``t = inf`` and NaN normals where a ray misses."""
+
+    def observed(self, points: np.ndarray, tol_m: float = 0.003) -> np.ndarray:
+        """(M,) bool: which surface points the camera sees (the ray to each meets the model there first).
+
+        The seen side is what the data constrain — the silhouette at the contour, the agreeing returns on the
+        front; the back is inferred (from the symmetry, or the box's assumed footprint).
+        """
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        z = p[:, 2]
+        ok = z > 1e-6
+        rays = np.where(ok[:, None], p / np.where(ok, z, 1.0)[:, None], 0.0)
+        rays[:, 2] = 1.0
+        t, _ = self.intersect(rays)
+        return ok & np.isfinite(t) & (np.abs(t - z) <= tol_m)
+
+    def project_bbox(self, intrinsics: CameraIntrinsics, margin_px: int = 2) -> tuple[int, int, int, int] | None:
+        """``(x0, y0, x1, y1)`` (exclusive ends) of the model's image, clipped to the image; None if not in view."""
+        pts, _ = self.surface(step_m=max(self.max_radius_m / 4, 0.002))
+        if np.any(pts[:, 2] <= 1e-3):
+            x0, y0, x1, y1 = 0, 0, intrinsics.width, intrinsics.height
+        else:
+            u = intrinsics.fx * pts[:, 0] / pts[:, 2] + intrinsics.cx
+            v = intrinsics.fy * pts[:, 1] / pts[:, 2] + intrinsics.cy
+            x0 = max(int(np.floor(u.min())) - margin_px, 0)
+            y0 = max(int(np.floor(v.min())) - margin_px, 0)
+            x1 = min(int(np.ceil(u.max())) + margin_px + 1, intrinsics.width)
+            y1 = min(int(np.ceil(v.max())) + margin_px + 1, intrinsics.height)
+        if x1 <= x0 or y1 <= y0:
+            return None
+        return x0, y0, x1, y1
+
+    def render(
+        self, intrinsics: CameraIntrinsics, bbox: tuple[int, int, int, int] | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Depth (H, W) float32 metres (0 = not the model) and unit normals (H, W, 3) float32 (NaN off the model).
+
+        Only the pixels of ``bbox`` (default: the model's projected box) are cast.
+        """
+        H, W = intrinsics.height, intrinsics.width
+        depth = np.zeros((H, W), np.float32)
+        normals = np.full((H, W, 3), np.nan, np.float32)
+        box = bbox if bbox is not None else self.project_bbox(intrinsics)
+        if box is None:
+            return depth, normals
+        x0, y0, x1, y1 = box
+        v, u = np.mgrid[y0:y1, x0:x1].astype(np.float64)
+        rays = np.stack([(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy,
+                         np.ones_like(u)], axis=-1).reshape(-1, 3)
+        t, n = self.intersect(rays)
+        hit = np.isfinite(t)
+        d = np.where(hit, t, 0.0).reshape(y1 - y0, x1 - x0)
+        depth[y0:y1, x0:x1] = d.astype(np.float32)
+        normals[y0:y1, x0:x1] = n.reshape(y1 - y0, x1 - x0, 3).astype(np.float32)
+        return depth, normals
+
+
 @dataclass(frozen=True)
-class RevolutionModel:
+class RevolutionModel(ObjectModel):
     """A solid of revolution in the camera frame.
 
     Attributes:
@@ -312,57 +440,3 @@ class RevolutionModel:
             nn[kk == -3] = self.axis
             normals[hit] = nn
         return best, normals
-
-    def observed(self, points: np.ndarray, tol_m: float = 0.003) -> np.ndarray:
-        """(M,) bool: which surface points the camera sees (the ray to each meets the model there first).
-
-        The seen side is what the data constrain — the silhouette at the contour, the agreeing returns on the
-        front; the back is inferred from the symmetry alone.
-        """
-        p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        z = p[:, 2]
-        ok = z > 1e-6
-        rays = np.where(ok[:, None], p / np.where(ok, z, 1.0)[:, None], 0.0)
-        rays[:, 2] = 1.0
-        t, _ = self.intersect(rays)
-        return ok & np.isfinite(t) & (np.abs(t - z) <= tol_m)
-
-    def project_bbox(self, intrinsics: CameraIntrinsics, margin_px: int = 2) -> tuple[int, int, int, int] | None:
-        """``(x0, y0, x1, y1)`` (exclusive ends) of the model's image, clipped to the image; None if not in view."""
-        pts, _ = self.surface(step_m=max(self.max_radius_m / 4, 0.002))
-        if np.any(pts[:, 2] <= 1e-3):
-            x0, y0, x1, y1 = 0, 0, intrinsics.width, intrinsics.height
-        else:
-            u = intrinsics.fx * pts[:, 0] / pts[:, 2] + intrinsics.cx
-            v = intrinsics.fy * pts[:, 1] / pts[:, 2] + intrinsics.cy
-            x0 = max(int(np.floor(u.min())) - margin_px, 0)
-            y0 = max(int(np.floor(v.min())) - margin_px, 0)
-            x1 = min(int(np.ceil(u.max())) + margin_px + 1, intrinsics.width)
-            y1 = min(int(np.ceil(v.max())) + margin_px + 1, intrinsics.height)
-        if x1 <= x0 or y1 <= y0:
-            return None
-        return x0, y0, x1, y1
-
-    def render(
-        self, intrinsics: CameraIntrinsics, bbox: tuple[int, int, int, int] | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Depth (H, W) float32 metres (0 = not the model) and unit normals (H, W, 3) float32 (NaN off the model).
-
-        Only the pixels of ``bbox`` (default: the model's projected box) are cast.
-        """
-        H, W = intrinsics.height, intrinsics.width
-        depth = np.zeros((H, W), np.float32)
-        normals = np.full((H, W, 3), np.nan, np.float32)
-        box = bbox if bbox is not None else self.project_bbox(intrinsics)
-        if box is None:
-            return depth, normals
-        x0, y0, x1, y1 = box
-        v, u = np.mgrid[y0:y1, x0:x1].astype(np.float64)
-        rays = np.stack([(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy,
-                         np.ones_like(u)], axis=-1).reshape(-1, 3)
-        t, n = self.intersect(rays)
-        hit = np.isfinite(t)
-        d = np.where(hit, t, 0.0).reshape(y1 - y0, x1 - x0)
-        depth[y0:y1, x0:x1] = d.astype(np.float32)
-        normals[y0:y1, x0:x1] = n.reshape(y1 - y0, x1 - x0, 3).astype(np.float32)
-        return depth, normals

@@ -29,7 +29,7 @@ import numpy as np
 from scipy import ndimage
 
 from transgrasp.core.camera import CameraIntrinsics
-from transgrasp.shape.model import NoModel, RevolutionModel, orthonormal_pair
+from transgrasp.shape.model import NoModel, ObjectModel, orthonormal_pair
 
 __all__ = ["MaskExtent", "VerifyConfig", "catalogue_ranges", "check_model", "mask_extent", "precheck_mask",
            "same_object"]
@@ -320,7 +320,7 @@ def _facing(foot: np.ndarray, up: np.ndarray, plane_offset_m: float) -> np.ndarr
 
 
 def bench_around_foot(
-    model: RevolutionModel, depth_m: np.ndarray, intrinsics: CameraIntrinsics, plane_normal: np.ndarray,
+    model: ObjectModel, depth_m: np.ndarray, intrinsics: CameraIntrinsics, plane_normal: np.ndarray,
     plane_offset_m: float, occupied: np.ndarray | None, cfg: VerifyConfig,
 ) -> tuple[int, float]:
     """``(n, share)``: valid returns just outside the model's footprint, and the share of them on the bench plane.
@@ -360,7 +360,7 @@ def bench_around_foot(
 
 
 def seen_through_bench(
-    model: RevolutionModel, mask: np.ndarray, depth_m: np.ndarray, intrinsics: CameraIntrinsics,
+    model: ObjectModel, mask: np.ndarray, depth_m: np.ndarray, intrinsics: CameraIntrinsics,
     plane_normal: np.ndarray, plane_offset_m: float, cfg: VerifyConfig, max_samples: int = 3000,
 ) -> tuple[int, float]:
     """``(n, share)``: valid returns in the mask whose rays meet the bench plane under the model (within its
@@ -376,7 +376,7 @@ def seen_through_bench(
     ground = pr.rays * np.where(hits, t, 0.0)[:, None]
     # distance from the model's axis segment (standing: the foot point; lying: the line along the bench)
     rel = ground - model.foot
-    along = np.clip(rel @ model.axis, model.heights_m[0], model.heights_m[-1])
+    along = np.clip(rel @ model.axis, 0.0, model.height_m)
     dist = np.linalg.norm(rel - np.outer(along, model.axis), axis=1)
     under = hits & (dist <= model.max_radius_m + cfg.bench_ring_m)
     n = int(under.sum())
@@ -387,7 +387,7 @@ def seen_through_bench(
 
 
 def check_model(
-    model: RevolutionModel | NoModel | None,
+    model: ObjectModel | NoModel | None,
     mask: np.ndarray,
     depth_m: np.ndarray | None,
     intrinsics: CameraIntrinsics,
@@ -444,7 +444,7 @@ def check_model(
     return None
 
 
-def same_object(a: RevolutionModel, b: RevolutionModel, cfg: VerifyConfig) -> bool:
+def same_object(a: ObjectModel, b: ObjectModel, cfg: VerifyConfig) -> bool:
     """Whether two models describe one object (a fragmented detection)."""
     if a.pose != b.pose:
         return False

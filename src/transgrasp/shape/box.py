@@ -1,0 +1,482 @@
+"""A fallback one-view object model: an upright rectangular prism (a square media bottle, a box) on the bench.
+
+Convention
+----------
+Camera frame "cam", metres, as :mod:`transgrasp.shape.model`. The model is the solid
+``{foot + a·e_w + b·e_l + h·axis : |a| ≤ width/2, |b| ≤ length/2, 0 ≤ h ≤ height}`` where ``axis`` is the
+bench normal (up), ``foot`` the centre of the footprint on the bench, and ``e_w, e_l`` the footprint's edge
+directions: ``e_w = cos(yaw)·E[0] + sin(yaw)·E[1]``, ``e_l = axis × e_w`` with ``E = orthonormal_pair(axis)``.
+Rendering intersects each pixel ray ``t · ((u − cx)/fx, (v − cy)/fy, 1)`` with the three slabs exactly.
+
+Fitting from one view (:func:`fit_standing_box`)
+------------------------------------------------
+A prism is convex, so its silhouette is the convex hull of its eight projected corners, and the lowest
+boundary of the silhouette is the image of its visible bottom edges: their rays meet the bench at one or two
+edges of the footprint. A yaw search over ``[0°, 90°)`` picks the direction in which those bench points lie
+closest to the two near sides of their bounding rectangle (an "L", or a line when one face is seen face-on);
+that rectangle is the footprint, with the hidden extent taken equal to the visible one (a square footprint)
+when the second leg is too short to measure. A coordinate search over yaw, footprint centre, sides and
+height then maximises the silhouette IoU against the mask. Depth returns that agree with the model fix the
+scale along the line of sight, as for a solid of revolution (:func:`transgrasp.shape.fit.scale_from_returns`).
+
+Limits: one view sees at most two sides of the footprint; with one seen face-on the depth of the prism is
+assumed (square). The model is a closed box: a bottle's neck and cap are left out of it (their pixels
+lower the IoU).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
+
+import numpy as np
+from scipy.optimize import minimize
+from scipy.spatial import ConvexHull, QhullError
+
+from transgrasp.core.camera import CameraIntrinsics
+from transgrasp.core.errors import InputError
+from transgrasp.geometry.fitting import ObjectGeometry
+from transgrasp.shape.fit import PlaneLike, ShapeConfig, Silhouette, prepare_silhouette, scale_from_returns
+from transgrasp.shape.model import NoModel, ObjectModel, Quality, orthonormal_pair
+
+__all__ = ["BoxModel", "fit_standing_box"]
+
+_SIGNS = np.array([[sx, sy, sz] for sx in (-0.5, 0.5) for sy in (-0.5, 0.5) for sz in (0.0, 1.0)])
+
+
+@dataclass(frozen=True)
+class BoxModel(ObjectModel):
+    """An upright rectangular prism standing on the support plane, in the camera frame.
+
+    Attributes:
+        axis: (3,) unit bench normal, pointing up.
+        foot: (3,) metres: the centre of the footprint (on the bench).
+        yaw_rad: direction of the ``width`` edges: ``e_w = cos(yaw) E[0] + sin(yaw) E[1]``
+            (``E = orthonormal_pair(axis)``).
+        size_m: (3,) metres: width (along ``e_w``), length (along ``axis × e_w``), height.
+        pose: always ``"standing"``.
+        frame: frame of every vector (``"cam"``).
+        iou: silhouette of the model vs the mask it was fitted to.
+        scale: factor the depth returns applied to the silhouette-and-plane model (about the camera centre).
+        n_agree: depth returns that agreed with the model and fixed ``scale``.
+        residual_m: median |raw − model| depth over those returns (NaN without any).
+        quality: ``good`` / ``fair`` / ``poor`` (see :class:`transgrasp.shape.ShapeConfig`).
+        square: the footprint's hidden extent was assumed equal to the seen one.
+        notes: what the fit noticed.
+    """
+
+    axis: np.ndarray
+    foot: np.ndarray
+    yaw_rad: float
+    size_m: np.ndarray
+    pose: Literal["standing", "lying"] = "standing"
+    frame: str = "cam"
+    iou: float = float("nan")
+    scale: float = 1.0
+    n_agree: int = 0
+    residual_m: float = float("nan")
+    quality: Quality = "good"
+    square: bool = False
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        a = np.asarray(self.axis, dtype=np.float64).reshape(-1)
+        f = np.asarray(self.foot, dtype=np.float64).reshape(-1)
+        s = np.asarray(self.size_m, dtype=np.float64).reshape(-1)
+        if a.shape != (3,) or f.shape != (3,) or not (np.isfinite(a).all() and np.isfinite(f).all()):
+            raise InputError("BoxModel axis and foot must be finite 3-vectors")
+        if np.linalg.norm(a) < 1e-9:
+            raise InputError("BoxModel axis must be non-zero")
+        if s.shape != (3,) or not np.isfinite(s).all() or np.any(s <= 0):
+            raise InputError(f"BoxModel size_m must be 3 positive numbers (width, length, height), got {s}")
+        if not np.isfinite(self.yaw_rad):
+            raise InputError("BoxModel yaw_rad must be finite")
+        object.__setattr__(self, "axis", a / np.linalg.norm(a))
+        object.__setattr__(self, "foot", f)
+        object.__setattr__(self, "size_m", s)
+        object.__setattr__(self, "yaw_rad", float(self.yaw_rad))
+
+    # ------------------------------------------------------------ summaries
+    @property
+    def edges(self) -> np.ndarray:
+        """(2, 3) unit footprint edge directions ``e_w`` (along the width) and ``e_l`` (along the length)."""
+        E = orthonormal_pair(self.axis)
+        ew = np.cos(self.yaw_rad) * E[0] + np.sin(self.yaw_rad) * E[1]
+        return np.stack([ew, np.cross(self.axis, ew)])
+
+    @property
+    def width_m(self) -> float:
+        """Footprint side along ``e_w``."""
+        return float(self.size_m[0])
+
+    @property
+    def length_m(self) -> float:
+        """Footprint side along ``e_l``."""
+        return float(self.size_m[1])
+
+    @property
+    def height_m(self) -> float:
+        """Height above the bench."""
+        return float(self.size_m[2])
+
+    @property
+    def heights_m(self) -> np.ndarray:
+        """``[0, height]``: the axial span, as :attr:`RevolutionModel.heights_m` gives it."""
+        return np.array([0.0, self.height_m])
+
+    @property
+    def max_radius_m(self) -> float:
+        """Half the footprint's diagonal (the farthest the solid reaches from its axis)."""
+        return float(0.5 * np.hypot(self.size_m[0], self.size_m[1]))
+
+    @property
+    def body_radius_m(self) -> float:
+        """Half the shorter footprint side (a gripper closes across it)."""
+        return float(0.5 * min(self.size_m[0], self.size_m[1]))
+
+    @property
+    def centre(self) -> np.ndarray:
+        """(3,) the axis point at mid-height (the prism's centroid)."""
+        return self.foot + 0.5 * self.height_m * self.axis
+
+    def corners(self) -> np.ndarray:
+        """(8, 3) the prism's corners."""
+        R = np.stack([*self.edges, self.axis])  # rows: e_w, e_l, axis
+        return self.foot + (_SIGNS * self.size_m) @ R
+
+    def volume_m3(self) -> float:
+        """Width × length × height."""
+        return float(np.prod(self.size_m))
+
+    def volume_centroid(self) -> np.ndarray:
+        """(3,) the centroid of the solid: its mid-height on the axis."""
+        return self.centre
+
+    def scaled_about_camera(self, s: float) -> BoxModel:
+        """The model scaled by ``s`` about the camera centre: same silhouette, every depth times ``s``."""
+        return replace(self, foot=self.foot * s, size_m=self.size_m * s, scale=self.scale * s)
+
+    def to_geometry(self) -> ObjectGeometry:
+        """The object frame the grasp refiner uses: axis (the bench normal), centroid, half the shorter side as
+        the radius, height; the cross axes are the footprint's edge directions."""
+        return ObjectGeometry(
+            centroid=self.centre, axis=self.axis.copy(), radius=self.body_radius_m, height=self.height_m,
+            extents=np.array([self.height_m, self.width_m, self.length_m]), frame=self.frame, axis_method="model",
+            circle_rms_m=float("nan"), n_points=0, cross_axes=self.edges,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready record of the model and its fit."""
+        return {
+            "model": "box",
+            "pose": self.pose,
+            "frame": self.frame,
+            "axis": self.axis.tolist(),
+            "foot_m": self.foot.tolist(),
+            "centre_m": self.centre.tolist(),
+            "yaw_deg": float(np.degrees(self.yaw_rad)),
+            "edges": self.edges.tolist(),
+            "width_m": self.width_m,
+            "length_m": self.length_m,
+            "height_m": self.height_m,
+            "body_radius_m": self.body_radius_m,
+            "max_radius_m": self.max_radius_m,
+            "volume_ml": self.volume_m3() * 1e6,
+            "square": self.square,
+            "iou": self.iou,
+            "scale": self.scale,
+            "n_agree": self.n_agree,
+            "residual_m": None if not np.isfinite(self.residual_m) else self.residual_m,
+            "quality": self.quality,
+            "notes": list(self.notes),
+        }
+
+    # ------------------------------------------------------------ geometry
+    def surface(self, step_m: float = 0.002) -> tuple[np.ndarray, np.ndarray]:
+        """Points on all six faces (the unseen back and the bottom included) and their outward unit normals.
+
+        Returns ``(points (N, 3), normals (N, 3))`` in ``frame``, about ``step_m`` apart (edges included).
+        """
+        if step_m <= 0:
+            raise InputError(f"step_m must be positive, got {step_m}")
+        R = np.stack([*self.edges, self.axis])
+        lo = np.array([-0.5 * self.size_m[0], -0.5 * self.size_m[1], 0.0])
+        hi = np.array([0.5 * self.size_m[0], 0.5 * self.size_m[1], self.size_m[2]])
+        pts, nrm = [], []
+        for k in range(3):
+            i, j = [m for m in range(3) if m != k]
+            gi = np.linspace(lo[i], hi[i], max(int(np.ceil((hi[i] - lo[i]) / step_m)) + 1, 2))
+            gj = np.linspace(lo[j], hi[j], max(int(np.ceil((hi[j] - lo[j]) / step_m)) + 1, 2))
+            A, B = np.meshgrid(gi, gj, indexing="ij")
+            for sign, val in ((-1.0, lo[k]), (1.0, hi[k])):
+                q = np.zeros((A.size, 3))
+                q[:, i], q[:, j], q[:, k] = A.ravel(), B.ravel(), val
+                pts.append(self.foot + q @ R)
+                nrm.append(np.tile(sign * R[k], (A.size, 1)))
+        return np.concatenate(pts), np.concatenate(nrm)
+
+    def intersect(self, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest hit of rays ``t · rays[i]`` (rays with z = 1, so ``t`` is planar depth) with the prism.
+
+        Returns ``(t (N,), normals (N, 3))``: ``t = inf`` and NaN normals where a ray misses.
+        """
+        rays = np.asarray(rays, dtype=np.float64).reshape(-1, 3)
+        R = np.stack([*self.edges, self.axis])
+        d = rays @ R.T  # ray direction in box coordinates
+        o = -(R @ self.foot)  # the camera centre in box coordinates
+        lo = np.array([-0.5 * self.size_m[0], -0.5 * self.size_m[1], 0.0])
+        hi = np.array([0.5 * self.size_m[0], 0.5 * self.size_m[1], self.size_m[2]])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / d
+            t1 = (lo[None, :] - o[None, :]) * inv
+            t2 = (hi[None, :] - o[None, :]) * inv
+        # rays parallel to a slab: inside it for all t, or never
+        par = np.abs(d) < 1e-15
+        inside = (o >= lo) & (o <= hi)
+        t_lo = np.where(par, np.where(inside[None, :], -np.inf, np.inf), np.minimum(t1, t2))
+        t_hi = np.where(par, np.where(inside[None, :], np.inf, -np.inf), np.maximum(t1, t2))
+        k = np.argmax(t_lo, axis=1)
+        t_near = t_lo[np.arange(len(rays)), k]
+        t_far = t_hi.min(axis=1)
+        hit = (t_near <= t_far) & (t_near > 0)
+        t = np.where(hit, t_near, np.inf)
+        normals = np.full((len(rays), 3), np.nan)
+        if hit.any():
+            kk = k[hit]
+            sign = -np.sign(d[hit, kk])
+            normals[hit] = sign[:, None] * R[kk]
+        return t, normals
+
+
+# ------------------------------------------------------------------------ fitting
+class _Scorer:
+    """Silhouette IoU of candidate prisms against a prepared mask (convex hull of the projected corners).
+
+    The mask's pixels (every ``stride``-th, counted ``stride`` times) are tested against the hull's edges; the
+    model's area is the hull's, less what of it falls on blocked pixels (another object, the image border).
+    """
+
+    def __init__(self, sil: Silhouette, K: CameraIntrinsics, stride: int = 1):
+        self.K = K
+        self.stride = max(int(stride), 1)
+        self.in_uv = np.ascontiguousarray(sil.in_uv[:: self.stride], dtype=np.float32)
+        self.n_in = len(sil.in_uv)
+        bv, bu = np.nonzero(sil.blocked)
+        self.blocked_uv = np.column_stack([bu + sil.x0, bv + sil.y0])[:: self.stride].astype(np.float32)
+
+    def _n_inside(self, uv: np.ndarray, eq: np.ndarray) -> float:
+        if not len(uv):
+            return 0.0
+        m = uv @ eq[:, :2].T.astype(np.float32)
+        m += eq[:, 2].astype(np.float32)
+        return float(np.count_nonzero(m.max(axis=1) <= 0)) * self.stride
+
+    def iou(self, corners: np.ndarray) -> float:
+        """The IoU of the prism with ``corners`` (8, 3) against the mask (0 when it is not in front of the camera)."""
+        z = corners[:, 2]
+        if np.any(z <= 1e-3):
+            return 0.0
+        uv = np.column_stack([self.K.fx * corners[:, 0] / z + self.K.cx, self.K.fy * corners[:, 1] / z + self.K.cy])
+        try:
+            h = ConvexHull(uv)
+        except QhullError:
+            return 0.0
+        eq = h.equations
+        inter = min(self._n_inside(self.in_uv, eq), float(self.n_in))
+        area = float(h.volume) - self._n_inside(self.blocked_uv, eq)  # the polygon's area in pixels
+        union = self.n_in + max(area - inter, 0.0)
+        return inter / union if union > 0 else 0.0
+
+
+def _bottom_points(sil: Silhouette, K: CameraIntrinsics) -> np.ndarray:
+    """(M, 2) plane coordinates where the rays of the silhouette's lowest boundary meet the bench.
+
+    Per column, the midpoint below the lowest inside pixel (columns whose pixel below is blocked are left out:
+    there the object may continue behind something).
+    """
+    inside, blocked = sil.inside, sil.blocked
+    has = inside.any(axis=0)
+    cols = np.flatnonzero(has)
+    low = inside.shape[0] - 1 - np.argmax(inside[::-1, cols], axis=0)
+    below = np.minimum(low + 1, inside.shape[0] - 1)
+    ok = ~blocked[below, cols] & (low + 1 < inside.shape[0])
+    cols, low = cols[ok], low[ok]
+    u = cols + sil.x0
+    v = low + 0.5 + sil.y0
+    rays = np.column_stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones(len(u))])
+    alpha = rays @ sil.up
+    down = alpha < -1e-9
+    t = -sil.cam_h / alpha[down]
+    return (t[:, None] * rays[down]) @ sil.E.T
+
+
+def _l_fit(xy: np.ndarray, yaw: float, keep: float = 0.8) -> tuple[float, np.ndarray, np.ndarray]:
+    """``(residual, lo (2,), hi (2,))`` for the bench points in the frame turned by ``yaw``: how far they lie
+    from the two sides of their bounding rectangle that face the camera (at the origin) — the mean over the
+    ``keep`` share nearest to them — and the bounding rectangle of the inliers.
+
+    The share left out, and the outliers dropped from the rectangle, are the columns at either end of the mask
+    where its lowest pixel lies on a vertical edge leaning outward (above the bench: its ray meets the bench
+    behind the corner).
+    """
+    c, s = np.cos(yaw), np.sin(yaw)
+    q = xy @ np.array([[c, -s], [s, c]])  # columns: along e_w, along e_l
+    lo, hi = np.percentile(q, 5, axis=0), np.percentile(q, 95, axis=0)
+    near = np.where(lo > 0, lo, np.where(hi < 0, hi, np.nan))  # the near side's coordinate per direction
+    dist = np.full((len(q), 2), np.inf)
+    for k in range(2):
+        if np.isfinite(near[k]):
+            dist[:, k] = np.abs(q[:, k] - near[k])
+    d = np.min(dist, axis=1)
+    n_keep = max(int(keep * len(d)), 1)
+    res = float(np.mean(np.sort(d)[:n_keep]))
+    inl = d <= max(0.001, 3 * float(np.median(d)))
+    if inl.sum() < 3:
+        inl = np.ones(len(q), bool)
+    return res, q[inl].min(axis=0), q[inl].max(axis=0)
+
+
+def fit_standing_box(
+    mask: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    plane: PlaneLike,
+    *,
+    depth_m: np.ndarray | None = None,
+    occluders: np.ndarray | None = None,
+    cfg: ShapeConfig | None = None,
+) -> BoxModel | NoModel:
+    """The upright rectangular prism that explains ``mask`` on ``plane`` (see the module docstring).
+
+    Arguments as :func:`transgrasp.shape.fit_standing_revolution`.
+
+    Returns:
+        :class:`BoxModel` (camera frame), or :class:`NoModel` with the reason.
+    """
+    cfg = cfg or ShapeConfig()
+    sil = prepare_silhouette(mask, intrinsics, plane, depth_m, occluders, cfg)
+    if isinstance(sil, NoModel):
+        return sil
+    up, cam_h, E = sil.up, sil.cam_h, sil.E
+    xy = _bottom_points(sil, intrinsics)
+    if len(xy) < 6:
+        return NoModel("the mask's lowest outline does not come down to the support plane", "no_plane")
+    # ---- the footprint's yaw from the bench points of the visible bottom edges ("L" or line)
+    yaws = np.radians(np.arange(0.0, 90.0, 1.0))
+    res = np.array([_l_fit(xy, y)[0] for y in yaws])
+    k = int(np.argmin(res))
+    yaw = float(yaws[k])
+    for step in (0.5, 0.25, 0.1):  # refine between the grid's samples
+        cand = [yaw - np.radians(step), yaw, yaw + np.radians(step)]
+        yaw = min(cand, key=lambda y: _l_fit(xy, y)[0])
+    _, lo, hi = _l_fit(xy, yaw)
+    ext = hi - lo
+    # a leg shorter than a quarter of the other (or than 4 mm) is not measured: the footprint is taken square,
+    # extending away from the camera
+    short = ext < np.maximum(0.25 * ext.max(), 0.004)
+    square = bool(short.any())
+    if square:
+        kshort = int(np.argmin(ext))
+        far_sign = 1.0 if lo[kshort] > 0 else -1.0
+        near = lo[kshort] if far_sign > 0 else hi[kshort]
+        ext[kshort] = ext[1 - kshort]
+        lo[kshort] = near if far_sign > 0 else near - ext[kshort]
+        hi[kshort] = lo[kshort] + ext[kshort]
+    centre_q = 0.5 * (lo + hi)
+
+    def corners(p: np.ndarray) -> np.ndarray:
+        yw, c1, c2, w, length, h = p
+        c, s = np.cos(yw), np.sin(yw)
+        ew2, el2 = np.array([c, s]), np.array([-s, c])
+        xy_c = c1 * ew2 + c2 * el2
+        ew = E.T @ ew2
+        el = np.cross(up, ew)
+        foot = -cam_h * up + E.T @ xy_c
+        R = np.stack([ew, el, up])
+        return foot + (_SIGNS * np.array([w, length, h])) @ R
+
+    n_px = len(sil.in_uv)
+    coarse = _Scorer(sil, intrinsics, stride=max(n_px // 4000, 1))
+    top_h = min(cfg.max_height_m, cam_h - 0.01)
+    # ---- the height: the best IoU over a coarse ladder, then the joint search
+    p = np.array([yaw, centre_q[0], centre_q[1], max(ext[0], 0.004), max(ext[1], 0.004), 0.0])
+    hs = np.arange(cfg.min_height_m, top_h, 0.005)
+    if not len(hs):
+        return NoModel("the camera is too close to the support plane to model a box", "no_plane")
+    scores = []
+    for h in hs:
+        p[5] = h
+        scores.append(coarse.iou(corners(p)))
+    p[5] = float(hs[int(np.argmax(scores))])
+    # coordinate search: yaw, centre, sides (tied when square), height; steps halved down to the resolution, on a
+    # subsample of the mask down to 1 mm, then on every pixel
+    # moves (in units of the step): yaw, centre, each side grown at one end (the other end kept), height
+    moves = [np.eye(6)[0], np.eye(6)[1], np.eye(6)[2], np.eye(6)[5]]
+    for side in (3, 4):
+        for end in (0.5, -0.5):
+            mv = np.zeros(6)
+            mv[side], mv[side - 2] = 1.0, end
+            moves.append(mv)
+    best = 0.0
+    for scorer, s0, s_end in ((coarse, 0.004, 0.001), (_Scorer(sil, intrinsics), 0.001, cfg.search_min_step_m)):
+        step = s0
+        best = scorer.iou(corners(p))
+        while step >= s_end:
+            improved = False
+            for mv in moves:
+                for sgn in (1.0, -1.0):
+                    q = p + sgn * step * mv * np.array([np.radians(4.0) / 0.004, 1, 1, 1, 1, 1])
+                    if square:  # the sides stay equal, the far side moves
+                        q[3] = q[4] = max(q[3], q[4]) if mv[3] + mv[4] > 0 and sgn > 0 else min(q[3], q[4])
+                    if q[3] <= 0.002 or q[4] <= 0.002 or not (cfg.min_height_m * 0.5 < q[5] < top_h):
+                        continue
+                    sc = scorer.iou(corners(q))
+                    if sc > best + 1e-9:
+                        p, best, improved = q, sc, True
+            if not improved:
+                step /= 2
+    # a simplex polish on every pixel: the coordinate moves stall where two parameters must move together (the
+    # footprint's centre along the line of sight with its sides, the height with the far side)
+    fine = _Scorer(sil, intrinsics)
+    unit = np.array([np.radians(0.5), 5e-4, 5e-4, 5e-4, 5e-4, 5e-4])
+
+    def cost(x: np.ndarray) -> float:
+        q = p0 + x * unit
+        if square:
+            q[4] = q[3]
+        if q[3] <= 0.002 or q[4] <= 0.002 or not (cfg.min_height_m * 0.5 < q[5] < top_h):
+            return 1.0
+        return -fine.iou(corners(q))
+
+    p0 = p.copy()
+    opt = minimize(cost, np.zeros(6), method="Nelder-Mead",
+                   options={"initial_simplex": np.vstack([np.zeros(6), 2 * np.eye(6)]), "maxfev": 120,
+                            "xatol": 0.2, "fatol": 1e-5})
+    if -opt.fun > best:
+        p, best = p0 + opt.x * unit, float(-opt.fun)
+        if square:
+            p[4] = p[3]
+    yw = float(np.mod(p[0], np.pi / 2))
+    # normalise the yaw into [0, 90°): a quarter turn swaps the sides
+    turns = int(np.floor(p[0] / (np.pi / 2)))
+    w, length = (p[3], p[4]) if turns % 2 == 0 else (p[4], p[3])
+    c, s = np.cos(p[0]), np.sin(p[0])
+    xy_c = p[1] * np.array([c, s]) + p[2] * np.array([-s, c])
+    model = BoxModel(axis=up, foot=-cam_h * up + E.T @ xy_c, yaw_rad=yw, size_m=np.array([w, length, p[5]]),
+                     square=square)
+    notes = list(sil.notes)
+    if square:
+        notes.append("one face seen: the footprint's depth is assumed equal to its width (square)")
+    if model.height_m < cfg.min_height_m:
+        return NoModel(f"the box model is {model.height_m * 1e3:.0f} mm tall (need {cfg.min_height_m * 1e3:.0f} mm)",
+                       "too_small")
+    if model.max_radius_m > cfg.max_radius_m:
+        return NoModel(f"the box model reaches {model.max_radius_m * 1e3:.0f} mm from its axis — not a lab vessel",
+                       "implausible_size")
+    model, n_agree, residual, _ = scale_from_returns(model, sil, depth_m, intrinsics, cfg)
+    quality: Quality = "good" if best >= cfg.good_iou else ("fair" if best >= cfg.fair_iou else "poor")
+    model = replace(model, iou=float(best), n_agree=n_agree, residual_m=residual, quality=quality,
+                    notes=tuple(notes + [n for n in sil.notes if n not in notes]))
+    if best < cfg.min_iou:
+        return NoModel(f"an upright box explains only {100 * best:.0f}% of the mask "
+                       f"(need {100 * cfg.min_iou:.0f}%)", "poor_fit")
+    return model
