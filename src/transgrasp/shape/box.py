@@ -382,6 +382,9 @@ def fit_standing_box(
         lo[kshort] = near if far_sign > 0 else near - ext[kshort]
         hi[kshort] = lo[kshort] + ext[kshort]
     centre_q = 0.5 * (lo + hi)
+    if 0.5 * float(np.hypot(*ext)) > cfg.max_radius_m:
+        return NoModel(f"the footprint under this mask would be {ext[0] * 1e3:.0f} x {ext[1] * 1e3:.0f} mm — not a "
+                       "lab vessel", "implausible_size")
 
     def corners(p: np.ndarray) -> np.ndarray:
         yw, c1, c2, w, length, h = p
@@ -420,7 +423,8 @@ def fit_standing_box(
     for scorer, s0, s_end in ((coarse, 0.004, 0.001), (_Scorer(sil, intrinsics), 0.001, cfg.search_min_step_m)):
         step = s0
         best = scorer.iou(corners(p))
-        while step >= s_end:
+        budget = 800  # evaluations per stage (a good start converges in a few hundred)
+        while step >= s_end and budget > 0:
             improved = False
             for mv in moves:
                 for sgn in (1.0, -1.0):
@@ -430,6 +434,7 @@ def fit_standing_box(
                     if q[3] <= 0.002 or q[4] <= 0.002 or not (cfg.min_height_m * 0.5 < q[5] < top_h):
                         continue
                     sc = scorer.iou(corners(q))
+                    budget -= 1
                     if sc > best + 1e-9:
                         p, best, improved = q, sc, True
             if not improved:
