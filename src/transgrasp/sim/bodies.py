@@ -5,7 +5,8 @@ and instance id, the convex pieces its collision shape is made of (object frame)
 mass, centre of mass and inertia (object frame, about the CoM), its pose on the table
 and, optionally, a visual mesh. Vessels from :mod:`transgrasp.labware` convert through
 :func:`transgrasp.sim.labware_adapter.vessel_to_body`; :func:`cup_body` builds a simple parametric cup from box pieces
-(a glass cylinder shell with a base) for tests and quick checks without labware.
+(a glass cylinder shell with a base) for tests and quick checks without labware, :func:`box_body` a closed
+rectangular vessel (a square media bottle) as one box piece.
 
 Convention
 ----------
@@ -31,6 +32,7 @@ __all__ = [
     "WATER_DENSITY_KG_M3",
     "ConvexPiece",
     "SimBody",
+    "box_body",
     "box_vertices",
     "cup_body",
 ]
@@ -280,4 +282,59 @@ def cup_body(
         rim_height_m=float(height_m),
         freeboard_m=float(height_m - base_m - liquid_h) if liquid_h > 1e-6 else 0.0,
         meta={"kind": "cup", "radius_m": radius_m, "height_m": height_m, "wall_m": wall_m},
+    )
+
+
+def box_body(
+    name: str = "square_bottle",
+    object_id: int = 1,
+    *,
+    size_m: tuple[float, float, float] = (0.06, 0.06, 0.12),
+    mass_kg: float = 0.15,
+    T_world_obj: RigidTransform | None = None,
+    friction: float = 0.4,
+) -> SimBody:
+    """A closed rectangular vessel (a square media bottle, a box) as one box piece standing on its base.
+
+    The collision shape is the box ``|x| <= w/2, |y| <= l/2, 0 <= z <= h`` (object frame: origin at the centre
+    of the base); the mass is spread as in a thin-walled glass box (all of it in the six faces), with the
+    friction of the vessels' glass.
+
+    Args:
+        size_m: width (x), length (y), height (z), metres.
+        mass_kg: total mass (a 250 ml square glass bottle, empty: about 0.15 kg).
+        T_world_obj: pose; defaults to upright at the world origin (base on the table).
+    """
+    w, length, h = (float(v) for v in size_m)
+    if not (w > 0 and length > 0 and h > 0) or not mass_kg > 0:
+        raise InputError(f"box_body needs positive sides and mass, got size_m={size_m}, mass_kg={mass_kg}")
+    piece = ConvexPiece(box_vertices([w / 2, length / 2, h / 2], centre=[0.0, 0.0, h / 2]), "box")
+    # thin shell: each face a plate of mass proportional to its area, about the box's centre
+    a = np.array([w, length, h])
+    faces = [(k, s) for k in range(3) for s in (-1.0, 1.0)]
+    areas = np.array([np.prod(np.delete(a, k)) for k, _ in faces])
+    m_face = mass_kg * areas / areas.sum()
+    inertia = np.zeros((3, 3))
+    for (k, s), m in zip(faces, m_face):
+        i, j = [q for q in range(3) if q != k]
+        # plate of sides a_i, a_j at offset s a_k / 2 along k
+        d = np.zeros(3)
+        d[k] = s * a[k] / 2
+        plate = np.zeros(3)
+        plate[i] = m * a[j] ** 2 / 12  # about axis i: the plate's extent along j
+        plate[j] = m * a[i] ** 2 / 12
+        plate[k] = m * (a[i] ** 2 + a[j] ** 2) / 12
+        inertia += np.diag(plate) + m * (float(d @ d) * np.eye(3) - np.outer(d, d))
+    T = T_world_obj if T_world_obj is not None else RigidTransform(from_frame="obj", to_frame="world")
+    return SimBody(
+        name=name,
+        object_id=object_id,
+        pieces=(piece,),
+        mass_kg=float(mass_kg),
+        com_obj=np.array([0.0, 0.0, h / 2]),
+        inertia_obj=inertia,
+        T_world_obj=T,
+        friction=friction,
+        rim_height_m=h,
+        meta={"kind": "box", "size_m": [w, length, h]},
     )
