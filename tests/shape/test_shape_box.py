@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_shape_revolution import K, K_D435, bench_view, standing
+from test_shape_revolution import K_D435, K, bench_view, standing
 
 from transgrasp.core.errors import InputError
 from transgrasp.shape import (
@@ -45,6 +45,7 @@ def test_convention_render_front_face_depth_and_normal():
     depth, normals = m.render(K)
     v, u = 240, 320
     assert depth[v, u] == pytest.approx(0.47, abs=1e-6)
+    np.testing.assert_allclose(normals[v, u], [0.0, 0.0, -1.0], atol=1e-6)
     # on the optical axis the side faces are hidden: the front face's edge x = ±0.02 at z = 0.47 is the outline
     u_edge = K.cx + K.fx * 0.02 / 0.47
     assert depth[v, int(np.floor(u_edge))] == pytest.approx(0.47, abs=1e-6)
