@@ -86,7 +86,8 @@ class PipelineConfig:
     """With depth='model': how the pixels no model explains are completed."""
     object_model: Literal["revolution", "off"] = "revolution"
     """'revolution': fit a solid of revolution (standing, or lying) to every mask from the silhouette, the bench
-    plane and the depth returns that agree with it; where it fits, its completed surface (front and back) and
+    plane and the depth returns that agree with it — or, where none explains the mask, an upright box
+    (``shape.fallback``); where it fits, its completed surface (front and back) and
     frame are what the grasp is planned on, whatever the depth source. 'off': plan on the back-projected
     (completed) depth only."""
     shape: ShapeConfig = field(default_factory=ShapeConfig)

@@ -170,3 +170,13 @@ def test_thin_bar_high_in_the_image_gets_no_model_with_a_reason():
     assert isinstance(model, NoModel) and model.reason
     box = fit_standing_box(bar, K_D435, plane)
     assert isinstance(box, NoModel) and box.reason
+
+
+def test_box_search_gives_up_early_on_what_it_cannot_win():
+    up, plane, centre = bench_view(50.0, 0.40)
+    depth, _ = standing(up, centre, [0.0, 0.12], [0.028, 0.028]).render(K_D435)
+    # unconstrained, the best box explains the cylinder's mask to about 0.87; asked to beat 0.99 it stops early
+    free = fit_standing_box(depth > 0, K_D435, plane)
+    assert isinstance(free, BoxModel) and free.iou < 0.95
+    capped = fit_standing_box(depth > 0, K_D435, plane, target_iou=0.99)
+    assert isinstance(capped, NoModel) and capped.code == "poor_fit" and "99%" in capped.reason

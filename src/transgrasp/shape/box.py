@@ -30,6 +30,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
+from scipy import ndimage
 from scipy.optimize import minimize
 from scipy.spatial import ConvexHull, QhullError
 
@@ -254,12 +255,21 @@ class _Scorer:
 
     The mask's pixels (every ``stride``-th, counted ``stride`` times) are tested against the hull's edges; the
     model's area is the hull's, less what of it falls on blocked pixels (another object, the image border).
+    With ``band`` > 0 only the mask's pixels within ``band`` of its outline are tested, the core counted as
+    covered (true of every candidate near the fit: the final searches move the outline by a few pixels).
     """
 
-    def __init__(self, sil: Silhouette, K: CameraIntrinsics, stride: int = 1):
+    def __init__(self, sil: Silhouette, K: CameraIntrinsics, stride: int = 1, band: int = 0):
         self.K = K
         self.stride = max(int(stride), 1)
-        self.in_uv = np.ascontiguousarray(sil.in_uv[:: self.stride], dtype=np.float32)
+        uv = sil.in_uv
+        self.n_core = 0
+        if band > 0:
+            core = ndimage.binary_erosion(sil.inside, iterations=band)
+            self.n_core = int(core.sum())
+            iv, iu = np.nonzero(sil.inside & ~core)
+            uv = np.column_stack([iu + sil.x0, iv + sil.y0]).astype(float)
+        self.in_uv = np.ascontiguousarray(uv[:: self.stride], dtype=np.float32)
         self.n_in = len(sil.in_uv)
         bv, bu = np.nonzero(sil.blocked)
         self.blocked_uv = np.column_stack([bu + sil.x0, bv + sil.y0])[:: self.stride].astype(np.float32)
@@ -282,7 +292,7 @@ class _Scorer:
         except QhullError:
             return 0.0
         eq = h.equations
-        inter = min(self._n_inside(self.in_uv, eq), float(self.n_in))
+        inter = min(self.n_core + self._n_inside(self.in_uv, eq), float(self.n_in))
         area = float(h.volume) - self._n_inside(self.blocked_uv, eq)  # the polygon's area in pixels
         union = self.n_in + max(area - inter, 0.0)
         return inter / union if union > 0 else 0.0
@@ -344,10 +354,12 @@ def fit_standing_box(
     depth_m: np.ndarray | None = None,
     occluders: np.ndarray | None = None,
     cfg: ShapeConfig | None = None,
+    target_iou: float | None = None,
 ) -> BoxModel | NoModel:
     """The upright rectangular prism that explains ``mask`` on ``plane`` (see the module docstring).
 
-    Arguments as :func:`transgrasp.shape.fit_standing_revolution`.
+    Arguments as :func:`transgrasp.shape.fit_standing_revolution`; ``target_iou``: give up (``poor_fit``) after the
+    coarse search when the box's IoU is more than 0.02 below this (what it would have to beat to be kept).
 
     Returns:
         :class:`BoxModel` (camera frame), or :class:`NoModel` with the reason.
@@ -410,9 +422,13 @@ def fit_standing_box(
         p[5] = h
         scores.append(coarse.iou(corners(p)))
     p[5] = float(hs[int(np.argmax(scores))])
-    # coordinate search: yaw, centre, sides (tied when square), height; steps halved down to the resolution, on a
-    # subsample of the mask down to 1 mm, then on every pixel
-    # moves (in units of the step): yaw, centre, each side grown at one end (the other end kept), height
+    if target_iou is not None and max(scores) < target_iou - 0.08:
+        # the start explains a rendered box to 0.97+, a solid of revolution's mask to 0.65-0.78: not worth a search
+        return NoModel(f"an upright box explains only about {100 * max(scores):.0f}% of the mask (another model "
+                       f"explains {100 * target_iou:.0f}%)", "poor_fit")
+    # coordinate search: steps halved down to the resolution, on a subsample of the mask down to 1 mm, then on every
+    # pixel; moves (in units of the step): yaw, centre, each side grown at one end (the other end kept; both sides
+    # alike when square), height
     moves = [np.eye(6)[0], np.eye(6)[1], np.eye(6)[2], np.eye(6)[5]]
     for side in (3, 4):
         for end in (0.5, -0.5):
@@ -420,7 +436,8 @@ def fit_standing_box(
             mv[side], mv[side - 2] = 1.0, end
             moves.append(mv)
     best = 0.0
-    for scorer, s0, s_end in ((coarse, 0.004, 0.001), (_Scorer(sil, intrinsics), 0.001, cfg.search_min_step_m)):
+    fine = _Scorer(sil, intrinsics)
+    for scorer, s0, s_end in ((coarse, 0.004, 0.001), (fine, 0.001, cfg.search_min_step_m)):
         step = s0
         best = scorer.iou(corners(p))
         budget = 800  # evaluations per stage (a good start converges in a few hundred)
@@ -429,8 +446,8 @@ def fit_standing_box(
             for mv in moves:
                 for sgn in (1.0, -1.0):
                     q = p + sgn * step * mv * np.array([np.radians(4.0) / 0.004, 1, 1, 1, 1, 1])
-                    if square:  # the sides stay equal, the far side moves
-                        q[3] = q[4] = max(q[3], q[4]) if mv[3] + mv[4] > 0 and sgn > 0 else min(q[3], q[4])
+                    if square:  # the sides stay equal: the other one follows the side moved
+                        q[3] = q[4] = q[3] if mv[3] else q[4]
                     if q[3] <= 0.002 or q[4] <= 0.002 or not (cfg.min_height_m * 0.5 < q[5] < top_h):
                         continue
                     sc = scorer.iou(corners(q))
@@ -439,9 +456,11 @@ def fit_standing_box(
                         p, best, improved = q, sc, True
             if not improved:
                 step /= 2
-    # a simplex polish on every pixel: the coordinate moves stall where two parameters must move together (the
-    # footprint's centre along the line of sight with its sides, the height with the far side)
-    fine = _Scorer(sil, intrinsics)
+        if scorer is coarse and target_iou is not None and best < target_iou - 0.02:
+            return NoModel(f"an upright box explains only about {100 * best:.0f}% of the mask (another model "
+                           f"explains {100 * target_iou:.0f}%)", "poor_fit")
+    # a simplex polish: the coordinate moves stall where two parameters must move together (the footprint's centre
+    # along the line of sight with its sides, the height with the far side)
     unit = np.array([np.radians(0.5), 5e-4, 5e-4, 5e-4, 5e-4, 5e-4])
 
     def cost(x: np.ndarray) -> float:
@@ -450,16 +469,21 @@ def fit_standing_box(
             q[4] = q[3]
         if q[3] <= 0.002 or q[4] <= 0.002 or not (cfg.min_height_m * 0.5 < q[5] < top_h):
             return 1.0
-        return -fine.iou(corners(q))
+        return -band.iou(corners(q))
 
+    # on the outline's band (the simplex stays within a millimetre or two of the fit), kept only if the exact IoU
+    # improves
+    band = _Scorer(sil, intrinsics, band=8)
     p0 = p.copy()
     opt = minimize(cost, np.zeros(6), method="Nelder-Mead",
                    options={"initial_simplex": np.vstack([np.zeros(6), 2 * np.eye(6)]), "maxfev": 120,
                             "xatol": 0.2, "fatol": 1e-5})
-    if -opt.fun > best:
-        p, best = p0 + opt.x * unit, float(-opt.fun)
-        if square:
-            p[4] = p[3]
+    q = p0 + opt.x * unit
+    if square:
+        q[4] = q[3]
+    exact = fine.iou(corners(q)) if q[3] > 0.002 and q[4] > 0.002 and cfg.min_height_m * 0.5 < q[5] < top_h else 0.0
+    if exact > best:
+        p, best = q, exact
     yw = float(np.mod(p[0], np.pi / 2))
     # normalise the yaw into [0, 90°): a quarter turn swaps the sides
     turns = int(np.floor(p[0] / (np.pi / 2)))

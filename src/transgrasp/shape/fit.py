@@ -597,7 +597,8 @@ def fit_object_model(
         return best  # nothing a box would change
     from transgrasp.shape.box import fit_standing_box
 
-    box = fit_standing_box(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
+    target = max(cfg.good_iou, best.iou + cfg.box_iou_margin if isinstance(best, RevolutionModel) else 0.0)
+    box = fit_standing_box(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg, target_iou=target)
     if isinstance(box, NoModel) or box.iou < cfg.good_iou:
         return best
     if isinstance(best, RevolutionModel) and box.iou < best.iou + cfg.box_iou_margin:
