@@ -346,6 +346,21 @@ def _l_fit(xy: np.ndarray, yaw: float, keep: float = 0.8) -> tuple[float, np.nda
     return res, q[inl].min(axis=0), q[inl].max(axis=0)
 
 
+def _l_residuals(xy: np.ndarray, yaws: np.ndarray, keep: float = 0.8) -> np.ndarray:
+    """(Y,) the residual of :func:`_l_fit` for each of ``yaws`` at once (the yaw search's grid)."""
+    c, s = np.cos(yaws), np.sin(yaws)
+    q1 = xy[:, 0][None, :] * c[:, None] + xy[:, 1][None, :] * s[:, None]  # (Y, M) along e_w
+    q2 = -xy[:, 0][None, :] * s[:, None] + xy[:, 1][None, :] * c[:, None]  # along e_l
+    d = np.full(q1.shape, np.inf)
+    for q in (q1, q2):
+        lo, hi = np.percentile(q, 5, axis=1), np.percentile(q, 95, axis=1)
+        near = np.where(lo > 0, lo, np.where(hi < 0, hi, np.nan))
+        dist = np.abs(q - near[:, None])
+        d = np.minimum(d, np.where(np.isfinite(near)[:, None], dist, np.inf))
+    n_keep = max(int(keep * xy.shape[0]), 1)
+    return np.asarray(np.mean(np.partition(d, n_keep - 1, axis=1)[:, :n_keep], axis=1))
+
+
 def fit_standing_box(
     mask: np.ndarray,
     intrinsics: CameraIntrinsics,
@@ -374,9 +389,7 @@ def fit_standing_box(
         return NoModel("the mask's lowest outline does not come down to the support plane", "no_plane")
     # ---- the footprint's yaw from the bench points of the visible bottom edges ("L" or line)
     yaws = np.radians(np.arange(0.0, 90.0, 1.0))
-    res = np.array([_l_fit(xy, y)[0] for y in yaws])
-    k = int(np.argmin(res))
-    yaw = float(yaws[k])
+    yaw = float(yaws[int(np.argmin(_l_residuals(xy, yaws)))])
     for step in (0.5, 0.25, 0.1):  # refine between the grid's samples
         cand = [yaw - np.radians(step), yaw, yaw + np.radians(step)]
         yaw = min(cand, key=lambda y: _l_fit(xy, y)[0])
@@ -418,10 +431,16 @@ def fit_standing_box(
     if not len(hs):
         return NoModel("the camera is too close to the support plane to model a box", "no_plane")
     scores = []
-    for h in hs:
+    for h in hs[::2]:  # every 10 mm, then the two between the best and its neighbours
         p[5] = h
         scores.append(coarse.iou(corners(p)))
-    p[5] = float(hs[int(np.argmax(scores))])
+    k = 2 * int(np.argmax(scores))
+    for kk in (k - 1, k + 1):
+        if 0 <= kk < len(hs):
+            p[5] = hs[kk]
+            scores.append(coarse.iou(corners(p)))
+    ladder = [hs[kk] for kk in range(0, len(hs), 2)] + [hs[kk] for kk in (k - 1, k + 1) if 0 <= kk < len(hs)]
+    p[5] = float(ladder[int(np.argmax(scores))])
     if target_iou is not None and max(scores) < target_iou - 0.08:
         # the start explains a rendered box to 0.97+, a solid of revolution's mask to 0.65-0.78: not worth a search
         return NoModel(f"an upright box explains only about {100 * max(scores):.0f}% of the mask (another model "
