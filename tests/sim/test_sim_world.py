@@ -20,7 +20,7 @@ from transgrasp.sim import (
     settle_bodies,
     warnings_of,
 )
-from transgrasp.sim.bodies import ConvexPiece, SimBody, box_vertices
+from transgrasp.sim.bodies import ConvexPiece, SimBody, box_body, box_vertices
 
 
 def _pose(xyz, axis=(0, 0, 1), angle=0.0) -> RigidTransform:
@@ -165,3 +165,16 @@ def test_sim_presets_load_into_the_config_tree() -> None:
     assert to_dict(load_yaml(CampaignConfig, configs / "sim_default.yaml")) == to_dict(CampaignConfig())
     strict = load_yaml(CampaignConfig, configs / "sim_strict.yaml")
     assert strict.trial.criteria.grasp_slip_mm == 2.0 and strict.trial.grip_force_n == 5.0
+
+
+def test_box_body_is_a_thin_glass_box_on_its_base():
+    b = box_body("cube", 4, size_m=(0.1, 0.1, 0.1), mass_kg=1.0)
+    # a thin-walled cube of side a and mass m: I = 5 m a^2 / 18 about every axis through its centre
+    np.testing.assert_allclose(b.inertia_obj, np.eye(3) * 5 * 0.01 / 18, atol=1e-12)
+    np.testing.assert_allclose(b.com_obj, [0.0, 0.0, 0.05])
+    v = b.pieces[0].vertices_obj
+    np.testing.assert_allclose(v.min(axis=0), [-0.05, -0.05, 0.0])
+    np.testing.assert_allclose(v.max(axis=0), [0.05, 0.05, 0.1])
+    assert b.meta["kind"] == "box" and b.friction == pytest.approx(0.4)
+    with pytest.raises(InputError):
+        box_body(size_m=(0.06, 0.0, 0.12))

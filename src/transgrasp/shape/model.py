@@ -1,4 +1,5 @@
-"""A fitted one-view object model: a solid of revolution standing on the support plane.
+"""Fitted one-view object models: their common interface (:class:`ObjectModel`) and a solid of revolution
+standing (or lying) on the support plane (the upright box is :class:`transgrasp.shape.box.BoxModel`).
 
 Convention
 ----------
