@@ -180,3 +180,20 @@ def test_box_search_gives_up_early_on_what_it_cannot_win():
     assert isinstance(free, BoxModel) and free.iou < 0.95
     capped = fit_standing_box(depth > 0, K_D435, plane, target_iou=0.99)
     assert isinstance(capped, NoModel) and capped.code == "poor_fit" and "99%" in capped.reason
+
+
+@pytest.mark.parametrize("size", [(0.06, 0.09, 0.12), (0.06, 0.04, 0.10)])
+def test_face_on_box_hidden_side_from_the_top_face_returns(size):
+    # one face seen: without depth the footprint is taken square (the limit); returns on the top face fix its height,
+    # and the silhouette's far top edge then the hidden side
+    up, plane, centre = bench_view(40.0, 0.40)
+    true = _box(up, centre, 0.0, size)
+    depth, _ = true.render(K_D435)
+    assumed = fit_standing_box(depth > 0, K_D435, plane)
+    assert isinstance(assumed, BoxModel) and assumed.square
+    raw = np.where(np.random.default_rng(2).random(depth.shape) < 0.2, depth, 0.0).astype(np.float32)
+    model = fit_standing_box(depth > 0, K_D435, plane, depth_m=raw)
+    assert isinstance(model, BoxModel) and not model.square
+    np.testing.assert_allclose(_sides(model, true), size[:2], atol=0.003)
+    assert model.height_m == pytest.approx(size[2], abs=0.003)
+    assert any("top face" in n for n in model.notes)

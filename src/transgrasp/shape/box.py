@@ -16,12 +16,14 @@ edges of the footprint. A yaw search over ``[0°, 90°)`` picks the direction in
 closest to the two near sides of their bounding rectangle (an "L", or a line when one face is seen face-on);
 that rectangle is the footprint, with the hidden extent taken equal to the visible one (a square footprint)
 when the second leg is too short to measure. A coordinate search over yaw, footprint centre, sides and
-height then maximises the silhouette IoU against the mask. Depth returns that agree with the model fix the
-scale along the line of sight, as for a solid of revolution (:func:`transgrasp.shape.fit.scale_from_returns`).
+height, then a simplex polish, maximise the silhouette IoU against the mask. With the footprint assumed
+square, depth returns on the model's top face that lie on one plane parallel to the bench fix the top's
+height, and the silhouette's far top edge then the hidden side. Depth returns that agree with the model fix
+the scale along the line of sight, as for a solid of revolution (:func:`transgrasp.shape.fit.scale_from_returns`).
 
-Limits: one view sees at most two sides of the footprint; with one seen face-on the depth of the prism is
-assumed (square). The model is a closed box: a bottle's neck and cap are left out of it (their pixels
-lower the IoU).
+Limits: one view sees at most two sides of the footprint; with one seen face-on and no returns on the top
+(glass is mostly seen through) the depth of the prism is assumed (square). The model is a closed box: a
+bottle's neck and cap are left out of it (their pixels lower the IoU).
 """
 
 from __future__ import annotations
@@ -361,6 +363,43 @@ def _l_residuals(xy: np.ndarray, yaws: np.ndarray, keep: float = 0.8) -> np.ndar
     return np.asarray(np.mean(np.partition(d, n_keep - 1, axis=1)[:, :n_keep], axis=1))
 
 
+def _model_of(p: np.ndarray, sil: Silhouette) -> BoxModel:
+    """The prism of search parameters ``p = (yaw, c_w, c_l, width, length, height)`` (centre in the yaw's frame
+    of the silhouette's plane coordinates), its yaw brought into ``[0°, 90°)`` (a quarter turn swaps the sides)."""
+    c, s = np.cos(p[0]), np.sin(p[0])
+    xy_c = p[1] * np.array([c, s]) + p[2] * np.array([-s, c])
+    turns = int(np.floor(p[0] / (np.pi / 2)))
+    w, length = (p[3], p[4]) if turns % 2 == 0 else (p[4], p[3])
+    return BoxModel(axis=sil.up, foot=-sil.cam_h * sil.up + sil.E.T @ xy_c, yaw_rad=float(np.mod(p[0], np.pi / 2)),
+                    size_m=np.array([w, length, p[5]]))
+
+
+def _top_from_returns(
+    p: np.ndarray, sil: Silhouette, depth_m: np.ndarray, K: CameraIntrinsics, cfg: ShapeConfig
+) -> float | None:
+    """The height of the top face from the depth returns where the prism ``p`` shows its top, or None.
+
+    Returns there that lie on one plane parallel to the bench (at least ``min_agree`` of them, spread — median
+    absolute deviation — within 2 mm) give its height; glass seen through returns the bench behind instead, and
+    scattered heights leave the top to the silhouette.
+    """
+    box = _model_of(p, sil)
+    d = np.asarray(depth_m, dtype=np.float32)[sil.y0:sil.y1, sil.x0:sil.x1]
+    vv, uu = np.nonzero(sil.inside & (d > 0) & np.isfinite(d))
+    if len(vv) < cfg.min_agree:
+        return None
+    rays = np.column_stack([(uu + sil.x0 - K.cx) / K.fx, (vv + sil.y0 - K.cy) / K.fy, np.ones(len(uu))])
+    t, n = box.intersect(rays)
+    top = np.isfinite(t) & (np.nan_to_num(n) @ sil.up > 0.99)
+    if top.sum() < cfg.min_agree:
+        return None
+    h = (d[vv[top], uu[top]].astype(np.float64)[:, None] * rays[top]) @ sil.up + sil.cam_h
+    med = float(np.median(h))
+    if float(np.median(np.abs(h - med))) > 0.002 or med < cfg.min_height_m:
+        return None
+    return med
+
+
 def fit_standing_box(
     mask: np.ndarray,
     intrinsics: CameraIntrinsics,
@@ -399,6 +438,7 @@ def fit_standing_box(
     # extending away from the camera
     short = ext < np.maximum(0.25 * ext.max(), 0.004)
     square = bool(short.any())
+    kshort, far_sign = 0, 1.0
     if square:
         kshort = int(np.argmin(ext))
         far_sign = 1.0 if lo[kshort] > 0 else -1.0
@@ -503,15 +543,28 @@ def fit_standing_box(
     exact = fine.iou(corners(q)) if q[3] > 0.002 and q[4] > 0.002 and cfg.min_height_m * 0.5 < q[5] < top_h else 0.0
     if exact > best:
         p, best = q, exact
-    yw = float(np.mod(p[0], np.pi / 2))
-    # normalise the yaw into [0, 90°): a quarter turn swaps the sides
-    turns = int(np.floor(p[0] / (np.pi / 2)))
-    w, length = (p[3], p[4]) if turns % 2 == 0 else (p[4], p[3])
-    c, s = np.cos(p[0]), np.sin(p[0])
-    xy_c = p[1] * np.array([c, s]) + p[2] * np.array([-s, c])
-    model = BoxModel(axis=up, foot=-cam_h * up + E.T @ xy_c, yaw_rad=yw, size_m=np.array([w, length, p[5]]),
-                     square=square)
     notes = list(sil.notes)
+    if square and cfg.use_depth and depth_m is not None:
+        # returns on the top face fix its height; the silhouette's far top edge then gives the hidden side
+        h_top = _top_from_returns(p, sil, depth_m, intrinsics, cfg)
+        if h_top is not None and abs(h_top - p[5]) > 0.002:
+            q = p.copy()
+            q[5] = h_top
+            i_side, i_c = 3 + kshort, 1 + kshort
+            seen = q[3 + (1 - kshort)]
+            best_q, best_sc = q.copy(), fine.iou(corners(q))
+            for length in np.arange(0.5 * seen, 3.0 * seen, 0.001):
+                r = q.copy()
+                r[i_side] = length
+                r[i_c] = q[i_c] + far_sign * (length - q[i_side]) / 2  # the near side stays
+                sc = fine.iou(corners(r))
+                if sc > best_sc:
+                    best_q, best_sc = r, sc
+            if best_sc >= best - 0.005:
+                notes.append(f"returns on the top face put it at {h_top * 1e3:.0f} mm: the hidden side is "
+                             f"{best_q[i_side] * 1e3:.0f} mm (not assumed square)")
+                p, best, square = best_q, best_sc, False
+    model = replace(_model_of(p, sil), square=square)
     if square:
         notes.append("one face seen: the footprint's depth is assumed equal to its width (square)")
     if model.height_m < cfg.min_height_m:
