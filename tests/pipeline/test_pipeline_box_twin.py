@@ -104,13 +104,13 @@ def test_square_bottle_gets_a_box_model_and_a_grasp_across_two_faces(yaw_deg):
 @pytest.mark.slow
 @pytest.mark.parametrize("yaw_deg", [25.0, 0.0])
 def test_square_bottle_grasp_succeeds_in_the_twin(yaw_deg):
-    # 0°: one face seen face-on (the footprint's depth assumed square); the chosen grasp there closes across the
-    # side faces 6 mm off the axis along the approach (the sampler's candidates are 3 mm apart), and still holds
+    # 0°: one face seen face-on: the returns kept on the top face fix the hidden side (else it is assumed square)
     body, _, frame, res = _plan(yaw_deg)
     assert res.status == "ok", res.reasons
     g = res.chosen
     model = res.objects[0].model
-    assert isinstance(model, BoxModel) and model.square == (yaw_deg == 0.0)
+    assert isinstance(model, BoxModel) and not model.square
+    np.testing.assert_allclose(model.size_m, SIZE, atol=0.004)
     cos = np.max(np.abs(model.edges @ g.pose("grasp").rotation[:, 1]))
     assert np.degrees(np.arccos(min(cos, 1.0))) < 10.0
     T_base_grasp = frame.T_base_cam @ g.pose("grasp")
