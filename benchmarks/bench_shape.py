@@ -90,14 +90,13 @@ def real_frames() -> dict[str, object]:
 def consistency_stage(frames, net) -> dict[str, object]:  # type: ignore[no-untyped-def]
     """The consistency stage on the shipped detector's masks: ms per detection for the mask-only pre-check and
     for the whole stage (pre-check, model fits of the survivors, merges, checks), issue 16's <= 30 ms target."""
+    from dataclasses import replace
+
     from transgrasp.geometry.projection import backproject
     from transgrasp.shape import fit_object_model
     from transgrasp.shape.consistency import run_consistency
-    from transgrasp.shape.verify import precheck_mask
-
-    from dataclasses import replace
-
     from transgrasp.shape.recover import propose_from_depth
+    from transgrasp.shape.verify import precheck_mask
 
     cfg = net.config
     no_recover = replace(cfg.verify, recover=False)

@@ -73,9 +73,10 @@ def test_height_above_plane_matches_the_back_projected_points(world):
     assert d[v, u] > 0 and not world["sil"][v, u]  # a bench pixel
     assert abs(h[v, u]) < 1e-5
     vv, uu = np.nonzero(world["sil"] & (d > 0))
-    p = np.column_stack([(uu - K_D435.cx) / K_D435.fx, (vv - K_D435.cy) / K_D435.fy, np.ones(len(uu))]) * d[vv, uu, None]
+    rays = np.column_stack([(uu - K_D435.cx) / K_D435.fx, (vv - K_D435.cy) / K_D435.fy, np.ones(len(uu))])
+    p = rays * d[vv, uu, None]
     np.testing.assert_allclose(h[vv, uu], p @ n + o, atol=2e-6)
-    assert 0 < h[vv, uu].min() and h[vv, uu].max() <= H + 1e-4  # on the cylinder: between the bench and its top
+    assert h[vv, uu].min() > 0 and h[vv, uu].max() <= H + 1e-4  # on the cylinder: between the bench and its top
     assert np.isnan(h[d <= 0]).all()
 
 
@@ -155,7 +156,7 @@ def test_glass_evidence_missing_seen_through_and_the_bench_baseline(world):
     model = world["model"]
     plane = (n, o)
     g = glass_evidence(model, world["glass"], K_D435, CFG, plane=plane)
-    assert g.missing == pytest.approx(0.4, abs=0.03) and g.behind == 0.0
+    assert g.missing == pytest.approx(0.4, abs=0.03) and g.behind == 0.0 and g.n == int(g.n) > 1000
     assert g.bench_missing == pytest.approx(0.03, abs=0.01)
     assert g.excess_missing == pytest.approx(g.missing - g.bench_missing) and g.is_glass(CFG)
     op = glass_evidence(model, world["opaque"], K_D435, CFG, plane=plane)

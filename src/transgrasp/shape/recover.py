@@ -160,7 +160,8 @@ def propose_from_depth(
     """Candidate masks where the raw depth shows an object on the bench that no detection covers.
 
     1. Returns above the plane by more than ``recover_min_height_m`` and ``recover_noise_k`` times the bench's own
-       noise at their depth (:func:`bench_noise`), and less than the tallest catalogue vessel (with the size margin), not within ``recover_gap_m`` of a pixel ``covered`` (what the kept detections hold).
+       noise at their depth (:func:`bench_noise`), and less than the tallest catalogue vessel (with the size
+       margin), not within ``recover_gap_m`` of a pixel ``covered`` (what the kept detections hold).
     2. Regions: those returns closed over gaps of ``recover_gap_m`` (the holes a glass wall leaves between its
        returns), at the frame's typical depth of such returns, then labelled.
     3. A region whose returns span less than the smallest catalogue vessel (width and height at its depth, with
@@ -200,7 +201,8 @@ def propose_from_depth(
             continue
         z = float(np.median(depth[sl][sub]))
         px_per_m = intrinsics.fx / max(z, 0.1)
-        if (uu.max() - uu.min() + 1) < 2 * r_lo * shrink * px_per_m or (vv.max() - vv.min() + 1) < h_lo * shrink * px_per_m:
+        too_narrow = (uu.max() - uu.min() + 1) < 2 * r_lo * shrink * px_per_m
+        if too_narrow or (vv.max() - vv.min() + 1) < h_lo * shrink * px_per_m:
             continue
         vv, uu = vv + sl[0].start, uu + sl[1].start
         fv, fu = _footprint_pixels(vv, uu, depth, h, intrinsics, plane_normal, (H, W))
@@ -213,7 +215,7 @@ def propose_from_depth(
         if n_px == 0:
             continue
         missing = float((depth[hull] <= 0).mean())
-        props.append(Proposal(hull, int(len(vv)), missing, z, noise))
+        props.append(Proposal(hull, len(vv), missing, z, noise))
     props.sort(key=lambda p: -int(p.mask.sum()))
     return props[: cfg.recover_max]
 
@@ -281,9 +283,9 @@ def glass_evidence(
     if plane is not None:
         # seen through to the bench behind it: a return beyond the back that is not on the bench is something
         # else behind the model (a wall a misplaced model stands in front of), not evidence of glass
-        n = np.asarray(plane[0], np.float64)
-        n = n / np.linalg.norm(n)
-        h = (rays @ n) * raw + plane[1]
+        up = np.asarray(plane[0], np.float64)
+        up = up / np.linalg.norm(up)
+        h = (rays @ up) * raw + plane[1]
         # the bench as the proposals see it: below their cut (the lowest centimetre of an object is not the bench)
         cut = np.maximum(cfg.recover_min_height_m, cfg.recover_noise_k * noise_a * raw)
         behind &= np.abs(h) <= cut
