@@ -58,3 +58,29 @@ def cylinder_frame(
     frame = RGBDFrame(rgb, depth, K, T_base_cam=T_base_cam)
     inst = Instances(boxes=[[0, 0, W, H]], labels=[1], scores=[1.0], masks=mask, edge_map=np.zeros((H, W), np.float32))
     return frame, inst, depth
+
+
+def render_on_table(mesh, xy, target_height_m, W=320, H=240, elevation_deg=50.0, distance_m=0.5):
+    """A camera looking at ``xy`` on a 1.2 m table from ``elevation_deg`` and ``distance_m``: the RGB-D frame of
+    ``mesh`` (base frame) and its mask, ray-cast with trimesh (the twin tests' view)."""
+    K = CameraIntrinsics(fx=615.0 * W / 640, fy=615.0 * W / 640, cx=(W - 1) / 2, cy=(H - 1) / 2, width=W, height=H)
+    el = np.radians(elevation_deg)
+    target = np.array([xy[0], xy[1], target_height_m])
+    eye = target + distance_m * np.array([-np.cos(el), 0.0, np.sin(el)])
+    T_base_cam = look_at(eye, target)
+    table = trimesh.creation.box(extents=[1.2, 1.2, 0.02])
+    table.apply_translation([*xy, -0.01])
+    v, u = np.mgrid[0:H, 0:W].astype(np.float64)
+    rays_cam = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], -1).reshape(-1, 3)
+    dirs = T_base_cam.apply_vectors(rays_cam)
+    origins = np.tile(eye, (len(dirs), 1))
+    best = np.full(H * W, np.inf)
+    ids = np.zeros(H * W, np.int32)
+    for oid, m in ((1, mesh), (0, table)):
+        locs, ray, _ = m.ray.intersects_location(origins, dirs, multiple_hits=False)
+        z = T_base_cam.inverse().apply(locs)[:, 2]
+        closer = z < best[ray]
+        best[ray[closer]] = z[closer]
+        ids[ray[closer]] = oid
+    depth = np.where(np.isfinite(best), best, 0).reshape(H, W).astype(np.float32)
+    return RGBDFrame(np.full((H, W, 3), 120, np.uint8), depth, K, T_base_cam=T_base_cam), ids.reshape(H, W) == 1

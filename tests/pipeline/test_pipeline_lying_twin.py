@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pipeline_scene import look_at
+from pipeline_scene import render_on_table
 
-from transgrasp.core import CameraIntrinsics, RGBDFrame, RigidTransform
+from transgrasp.core import RGBDFrame, RigidTransform
 from transgrasp.datasets import instances_from_masks
 from transgrasp.geometry import TablePlane
 from transgrasp.labware.catalogue import make_vessel
@@ -33,37 +33,11 @@ def _lying_scene(yaw_deg: float):
     return body, mesh
 
 
-def _render(mesh, W=320, H=240, elevation_deg=50.0, distance_m=0.5):
-    import trimesh
-
-    K = CameraIntrinsics(fx=615.0 * W / 640, fy=615.0 * W / 640, cx=(W - 1) / 2, cy=(H - 1) / 2, width=W, height=H)
-    el = np.radians(elevation_deg)
-    target = np.array([XY[0], XY[1], 0.01])
-    eye = target + distance_m * np.array([-np.cos(el), 0.0, np.sin(el)])
-    T_base_cam = look_at(eye, target)
-    table = trimesh.creation.box(extents=[1.2, 1.2, 0.02])
-    table.apply_translation([*XY, -0.01])
-    v, u = np.mgrid[0:H, 0:W].astype(np.float64)
-    rays_cam = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], -1).reshape(-1, 3)
-    dirs = T_base_cam.apply_vectors(rays_cam)
-    origins = np.tile(eye, (len(dirs), 1))
-    best = np.full(H * W, np.inf)
-    ids = np.zeros(H * W, np.int32)
-    for oid, m in ((1, mesh), (0, table)):
-        locs, ray, _ = m.ray.intersects_location(origins, dirs, multiple_hits=False)
-        z = T_base_cam.inverse().apply(locs)[:, 2]
-        closer = z < best[ray]
-        best[ray[closer]] = z[closer]
-        ids[ray[closer]] = oid
-    depth = np.where(np.isfinite(best), best, 0).reshape(H, W).astype(np.float32)
-    return RGBDFrame(np.full((H, W, 3), 120, np.uint8), depth, K, T_base_cam=T_base_cam), ids.reshape(H, W) == 1
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("yaw_deg", [90.0, 30.0])
 def test_lying_test_tube_gets_a_top_grasp_that_succeeds_in_the_twin(yaw_deg):
     body, mesh = _lying_scene(yaw_deg)
-    frame, mask = _render(mesh)
+    frame, mask = render_on_table(mesh, XY, 0.01)
     # the sensor sees the bench well and the glass poorly: keep only a fifth of the tube's returns
     rng = np.random.default_rng(0)
     raw = np.where(mask & (rng.random(mask.shape) > 0.2), 0.0, frame.depth_m).astype(np.float32)

@@ -11,13 +11,14 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from test_shape_consistency import fitter
 from test_shape_revolution import K_D435, bench_view, standing
 from test_shape_verify import bench_depth
 
 from transgrasp.core import RGBDFrame
 from transgrasp.core.instances import Instances
 from transgrasp.pipeline import Pipeline, PipelineConfig
-from transgrasp.shape import RevolutionModel, ShapeConfig, fit_object_model
+from transgrasp.shape import RevolutionModel
 from transgrasp.shape.consistency import run_consistency
 from transgrasp.shape.recover import (
     bench_missing_share,
@@ -51,14 +52,6 @@ def world():
     opaque = np.where(sil, front, bench_seen).astype(np.float32)
     return {"up": up, "plane": plane, "centre": centre, "model": model, "front": front, "sil": sil,
             "bench": bench, "glass": glass, "opaque": opaque}
-
-
-def fitter(plane, depth):
-    def fit(mask, occupied):
-        others = occupied & ~mask
-        return fit_object_model(mask, K_D435, plane, depth_m=depth, occluders=others if others.any() else None,
-                                cfg=ShapeConfig())
-    return fit
 
 
 def plane_of(w):
