@@ -228,3 +228,26 @@ def test_pipeline_reports_a_recovered_vessel_and_grasps_it(world):
     off = Pipeline(replace(cfg, verify=VerifyConfig(recover=False)), segmenter=_NothingSegmenter())(
         frame, table=world["plane"])
     assert len(off.instances) == 0 and off.status == "refused"
+
+
+def test_hull_fill_row_by_row_matches_the_facet_test():
+    # the scan-line fill against qhull's own half-planes on every pixel (an independent method)
+    from scipy.spatial import ConvexHull
+
+    from transgrasp.shape.recover import _hull_mask
+
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        n = int(rng.integers(3, 200))
+        vv, uu = rng.integers(0, 120, n), rng.integers(0, 160, n)
+        m = _hull_mask(vv, uu, (130, 170))
+        if m is None:  # collinear draws
+            continue
+        assert m[vv, uu].all()
+        eq = ConvexHull(np.column_stack([uu, vv]).astype(float)).equations
+        gv, gu = np.mgrid[0:130, 0:170]
+        dist = np.column_stack([gu.ravel(), gv.ravel()]) @ eq[:, :2].T + eq[:, 2]
+        inner = (dist <= -1.0).all(axis=1).reshape(m.shape)  # a pixel clearly inside is filled ...
+        outer = (dist <= 1.0).all(axis=1).reshape(m.shape)  # ... and nothing clearly outside is
+        assert m[inner].all() and not m[~outer].any()
+    assert _hull_mask(np.array([5, 6, 7]), np.array([5, 6, 7]), (20, 20)) is None  # a line has no hull

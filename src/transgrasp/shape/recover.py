@@ -133,19 +133,41 @@ def _footprint_pixels(
 
 
 def _hull_mask(vv: np.ndarray, uu: np.ndarray, shape: tuple[int, int]) -> np.ndarray | None:
-    """The filled convex hull of pixels (qhull), or None when they are (nearly) collinear."""
+    """The filled convex hull of pixels (qhull for the hull), or None when they are (nearly) collinear.
+
+    Filled row by row: each row's span between the hull's left and right edges (a convex polygon meets a row in
+    one interval), so the cost is rows x edges rather than pixels x facets."""
     pts = np.column_stack([uu, vv]).astype(np.float64)
     try:
         hull = ConvexHull(pts)
     except QhullError:
         return None
-    v0, v1, u0, u1 = int(vv.min()), int(vv.max()) + 1, int(uu.min()), int(uu.max()) + 1
-    gv, gu = np.mgrid[v0:v1, u0:u1]
-    cells = np.column_stack([gu.ravel(), gv.ravel()]).astype(np.float64)
-    # inside: every facet's a . x + b <= 0 (half a pixel of slack so the hull's own vertices are in)
-    inside = (cells @ hull.equations[:, :2].T + hull.equations[:, 2] <= 0.5).all(axis=1)
+    poly = pts[hull.vertices]
+    a, b = poly, np.roll(poly, -1, axis=0)
+    v0, v1 = int(vv.min()), int(vv.max()) + 1
+    rows = np.arange(v0, v1, dtype=np.float64)
+    lo_v, hi_v = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
+    dv = b[:, 1] - a[:, 1]
+    flat = np.abs(dv) < 1e-12
+    # u where each edge crosses each row (rows x edges); edges not spanning the row are left out
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (rows[:, None] - a[None, :, 1]) / np.where(flat, 1.0, dv)[None, :]
+    u_cross = a[None, :, 0] + t * (b[:, 0] - a[:, 0])[None, :]
+    spans = (rows[:, None] >= lo_v[None, :] - 1e-9) & (rows[:, None] <= hi_v[None, :] + 1e-9) & ~flat[None, :]
+    left = np.where(spans, u_cross, np.inf).min(axis=1)
+    right = np.where(spans, u_cross, -np.inf).max(axis=1)
+    # horizontal edges lying on a row widen it to their ends
+    for k in np.flatnonzero(flat):
+        r = int(np.rint(a[k, 1])) - v0
+        if 0 <= r < len(rows):
+            left[r] = min(left[r], a[k, 0], b[k, 0])
+            right[r] = max(right[r], a[k, 0], b[k, 0])
+    u0, u1 = int(uu.min()), int(uu.max()) + 1
+    cols = np.arange(u0, u1, dtype=np.float64)
+    # half a pixel of slack so the hull's own vertices are in
+    inside = (cols[None, :] >= left[:, None] - 0.5) & (cols[None, :] <= right[:, None] + 0.5)
     out = np.zeros(shape, bool)
-    out[v0:v1, u0:u1] = inside.reshape(v1 - v0, u1 - u0)
+    out[v0:v1, u0:u1] = inside
     return out
 
 
@@ -165,7 +187,8 @@ def propose_from_depth(
     2. Regions: those returns closed over gaps of ``recover_gap_m`` (the holes a glass wall leaves between its
        returns), at the frame's typical depth of such returns, then labelled.
     3. A region whose returns span less than the smallest catalogue vessel (width and height at its depth, with
-       the size margin) is sensor noise; the others become the convex hull of their returns and of where those
+       the size margin) is sensor noise, one 1.5 times wider than the pre-check's largest is the room; the others
+       become the convex hull of their returns and of where those
        returns, dropped onto the bench, are seen (the object stands there: its lowest centimetre returns like
        the bench and would be missing), largest first, at most ``recover_max``.
     """
@@ -191,6 +214,10 @@ def propose_from_depth(
     if n == 0:
         return []
     shrink = 1 - cfg.size_margin
+    # wider than any vessel standing or lying by half again the pre-check's own limit (which would drop it after
+    # the hull's cost): the room behind the bench, a wall
+    grow = (1 + cfg.size_margin) * cfg.precheck_slack
+    too_wide_m = 1.5 * max(2 * catalogue_ranges()[1] * grow, h_hi * grow)
     props: list[Proposal] = []
     for idx, sl in enumerate(ndimage.find_objects(labels), start=1):
         if sl is None:
@@ -201,8 +228,9 @@ def propose_from_depth(
             continue
         z = float(np.median(depth[sl][sub]))
         px_per_m = intrinsics.fx / max(z, 0.1)
-        too_narrow = (uu.max() - uu.min() + 1) < 2 * r_lo * shrink * px_per_m
-        if too_narrow or (vv.max() - vv.min() + 1) < h_lo * shrink * px_per_m:
+        width_px = uu.max() - uu.min() + 1
+        too_narrow = width_px < 2 * r_lo * shrink * px_per_m
+        if too_narrow or (vv.max() - vv.min() + 1) < h_lo * shrink * px_per_m or width_px > too_wide_m * px_per_m:
             continue
         vv, uu = vv + sl[0].start, uu + sl[1].start
         fv, fu = _footprint_pixels(vv, uu, depth, h, intrinsics, plane_normal, (H, W))
