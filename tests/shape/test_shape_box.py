@@ -197,3 +197,16 @@ def test_face_on_box_hidden_side_from_the_top_face_returns(size):
     np.testing.assert_allclose(_sides(model, true), size[:2], atol=0.003)
     assert model.height_m == pytest.approx(size[2], abs=0.003)
     assert any("top face" in n for n in model.notes)
+
+
+def test_box_min_iou_threshold_either_side():
+    # a clean square bottle: the box explains it to ~0.99; required just below that it is kept, just above it is not
+    up, plane, centre = bench_view(45.0, 0.40)
+    true = _box(up, centre, 20.0, [0.06, 0.06, 0.12])
+    depth, _ = true.render(K_D435)
+    model = fit_object_model(depth > 0, K_D435, plane, depth_m=depth)
+    assert isinstance(model, BoxModel)
+    kept = fit_object_model(depth > 0, K_D435, plane, depth_m=depth, cfg=ShapeConfig(box_min_iou=model.iou - 0.01))
+    assert isinstance(kept, BoxModel)
+    dropped = fit_object_model(depth > 0, K_D435, plane, depth_m=depth, cfg=ShapeConfig(box_min_iou=model.iou + 0.005))
+    assert not isinstance(dropped, BoxModel)

@@ -120,6 +120,11 @@ class ShapeConfig:
     box_below_iou: float = 0.97
     """The box is tried only below this solid-of-revolution IoU. A solid of revolution explains a rendered square
     bottle's silhouette to 0.86-0.95 (the box: 0.99+), a rendered cylinder to 0.96-0.99."""
+    box_min_iou: float = 0.95
+    """... and must itself explain the mask to at least this: a box explains a rendered square bottle to 0.99+, but
+    a ragged network mask of a cylindrical container only to 0.88-0.91 — where it still beat the solid of
+    revolution by 0.03-0.08 on 4 of the 26 Tracebot frames and moved the grasp 6-10 mm off the axis; labware is
+    mostly round, so an uncertain box is not preferred."""
     box_iou_margin: float = 0.03
     """The box must beat the solid of revolution's IoU by this (a box explains a cylinder seen from low to 0.98,
     a solid of revolution the same cylinder to 0.99)."""
@@ -588,7 +593,8 @@ def fit_object_model(
     the mask better (lying by a margin). A tube lying with its axis toward the camera looks like a vessel standing
     there and is taken for one: a known limit of one view. When neither solid of revolution explains the mask to
     ``cfg.box_below_iou``, an upright box is tried (``cfg.fallback``) and kept if it explains the mask to
-    ``good_iou`` and by ``box_iou_margin`` better than the solid of revolution (or there is none)."""
+    ``good_iou`` and ``box_min_iou``, and by ``box_iou_margin`` better than the solid of revolution (or there is
+    none)."""
     cfg = cfg or ShapeConfig()
     best = _fit_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
     if cfg.fallback == "off" or (isinstance(best, RevolutionModel) and best.iou >= cfg.box_below_iou):
@@ -597,9 +603,10 @@ def fit_object_model(
         return best  # nothing a box would change
     from transgrasp.shape.box import fit_standing_box
 
-    target = max(cfg.good_iou, best.iou + cfg.box_iou_margin if isinstance(best, RevolutionModel) else 0.0)
+    target = max(cfg.good_iou, cfg.box_min_iou,
+                 best.iou + cfg.box_iou_margin if isinstance(best, RevolutionModel) else 0.0)
     box = fit_standing_box(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg, target_iou=target)
-    if isinstance(box, NoModel) or box.iou < cfg.good_iou:
+    if isinstance(box, NoModel) or box.iou < max(cfg.good_iou, cfg.box_min_iou):
         return best
     if isinstance(best, RevolutionModel) and box.iou < best.iou + cfg.box_iou_margin:
         return best
