@@ -83,19 +83,12 @@ class BoxModel(ObjectModel):
     notes: tuple[str, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
-        a = np.asarray(self.axis, dtype=np.float64).reshape(-1)
-        f = np.asarray(self.foot, dtype=np.float64).reshape(-1)
         s = np.asarray(self.size_m, dtype=np.float64).reshape(-1)
-        if a.shape != (3,) or f.shape != (3,) or not (np.isfinite(a).all() and np.isfinite(f).all()):
-            raise InputError("BoxModel axis and foot must be finite 3-vectors")
-        if np.linalg.norm(a) < 1e-9:
-            raise InputError("BoxModel axis must be non-zero")
+        self._set_pose(self.axis, self.foot)
         if s.shape != (3,) or not np.isfinite(s).all() or np.any(s <= 0):
             raise InputError(f"BoxModel size_m must be 3 positive numbers (width, length, height), got {s}")
         if not np.isfinite(self.yaw_rad):
             raise InputError("BoxModel yaw_rad must be finite")
-        object.__setattr__(self, "axis", a / np.linalg.norm(a))
-        object.__setattr__(self, "foot", f)
         object.__setattr__(self, "size_m", s)
         object.__setattr__(self, "yaw_rad", float(self.yaw_rad))
 

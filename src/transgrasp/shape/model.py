@@ -85,6 +85,19 @@ class ObjectModel(ABC):
     quality: Quality
     notes: tuple[str, ...]
 
+    def _set_pose(self, axis: np.ndarray, foot: np.ndarray) -> None:
+        """Check ``axis`` and ``foot`` (finite 3-vectors, a non-zero axis) and store them, the axis made unit (for
+        the frozen dataclasses' ``__post_init__``); errors name the model's class."""
+        name = type(self).__name__
+        a = np.asarray(axis, dtype=np.float64).reshape(-1)
+        f = np.asarray(foot, dtype=np.float64).reshape(-1)
+        if a.shape != (3,) or f.shape != (3,) or not (np.isfinite(a).all() and np.isfinite(f).all()):
+            raise InputError(f"{name} axis and foot must be finite 3-vectors")
+        if np.linalg.norm(a) < 1e-9:
+            raise InputError(f"{name} axis must be non-zero")
+        object.__setattr__(self, "axis", a / np.linalg.norm(a))
+        object.__setattr__(self, "foot", f)
+
     @property
     @abstractmethod
     def height_m(self) -> float:
@@ -225,20 +238,13 @@ class RevolutionModel(ObjectModel):
     notes: tuple[str, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
-        a = np.asarray(self.axis, dtype=np.float64).reshape(-1)
-        f = np.asarray(self.foot, dtype=np.float64).reshape(-1)
         h = np.asarray(self.heights_m, dtype=np.float64).reshape(-1)
         r = np.asarray(self.radii_m, dtype=np.float64).reshape(-1)
-        if a.shape != (3,) or f.shape != (3,) or not (np.isfinite(a).all() and np.isfinite(f).all()):
-            raise InputError("RevolutionModel axis and foot must be finite 3-vectors")
-        if np.linalg.norm(a) < 1e-9:
-            raise InputError("RevolutionModel axis must be non-zero")
+        self._set_pose(self.axis, self.foot)
         if h.shape != r.shape or h.size < 2:
             raise InputError(f"RevolutionModel needs >= 2 profile samples of equal length, got {h.shape}, {r.shape}")
         if not (np.isfinite(h).all() and np.isfinite(r).all()) or np.any(np.diff(h) <= 0) or np.any(r < 0):
             raise InputError("RevolutionModel heights must increase and radii must be finite and >= 0")
-        object.__setattr__(self, "axis", a / np.linalg.norm(a))
-        object.__setattr__(self, "foot", f)
         object.__setattr__(self, "heights_m", h)
         object.__setattr__(self, "radii_m", r)
 
