@@ -5,15 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pipeline_scene import render_on_table
+from pipeline_scene import plan_glass_view
 
-from transgrasp.core import RGBDFrame, RigidTransform
-from transgrasp.datasets import instances_from_masks
-from transgrasp.geometry import TablePlane
-from transgrasp.pipeline import Pipeline, PipelineConfig
+from transgrasp.core import RigidTransform
 from transgrasp.shape import BoxModel
 from transgrasp.sim.bodies import box_body
-from transgrasp.sim.trial import default_execution_config, run_trial
+from transgrasp.sim.trial import run_trial
 
 XY = (0.0, 0.0)  # the twin's bench origin, 0.45 m in front of the arm's shoulder
 SIZE = (0.06, 0.06, 0.12)  # a square media bottle (250 ml), glass, empty
@@ -35,15 +32,8 @@ def _box_scene(yaw_deg: float):
 
 def _plan(yaw_deg: float):
     body, mesh, R = _box_scene(yaw_deg)
-    frame, mask = render_on_table(mesh, XY, 0.05)
-    # the sensor sees the bench well and the glass poorly: keep only a fifth of the bottle's returns
-    rng = np.random.default_rng(0)
-    raw = np.where(mask & (rng.random(mask.shape) > 0.2), 0.0, frame.depth_m).astype(np.float32)
-    frame = RGBDFrame(frame.rgb, raw, frame.intrinsics, T_base_cam=frame.T_base_cam)
-    cfg = PipelineConfig(segmentation="given", depth="model", depth_fallback="raw",
-                         execution=default_execution_config())
-    res = Pipeline(cfg)(frame, instances=instances_from_masks(mask[None]),
-                        table=TablePlane.from_base_height(0.0, frame.T_base_cam))
+    # the sensor sees the bench well and the glass poorly: only a fifth of the bottle's returns are kept
+    frame, res = plan_glass_view(mesh, XY, 0.05)
     return body, R, frame, res
 
 

@@ -4,15 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pipeline_scene import render_on_table
+from pipeline_scene import plan_glass_view
 
-from transgrasp.core import RGBDFrame, RigidTransform
-from transgrasp.datasets import instances_from_masks
-from transgrasp.geometry import TablePlane
+from transgrasp.core import RigidTransform
 from transgrasp.labware.catalogue import make_vessel
-from transgrasp.pipeline import Pipeline, PipelineConfig
 from transgrasp.sim.labware_adapter import vessel_to_body
-from transgrasp.sim.trial import default_execution_config, run_trial
+from transgrasp.sim.trial import run_trial
 
 XY = (0.0, 0.0)  # the twin's bench origin, 0.45 m in front of the arm's shoulder
 
@@ -37,15 +34,8 @@ def _lying_scene(yaw_deg: float):
 @pytest.mark.parametrize("yaw_deg", [90.0, 30.0])
 def test_lying_test_tube_gets_a_top_grasp_that_succeeds_in_the_twin(yaw_deg):
     body, mesh = _lying_scene(yaw_deg)
-    frame, mask = render_on_table(mesh, XY, 0.01)
-    # the sensor sees the bench well and the glass poorly: keep only a fifth of the tube's returns
-    rng = np.random.default_rng(0)
-    raw = np.where(mask & (rng.random(mask.shape) > 0.2), 0.0, frame.depth_m).astype(np.float32)
-    frame = RGBDFrame(frame.rgb, raw, frame.intrinsics, T_base_cam=frame.T_base_cam)
-    cfg = PipelineConfig(segmentation="given", depth="model", depth_fallback="raw",
-                         execution=default_execution_config())
-    res = Pipeline(cfg)(frame, instances=instances_from_masks(mask[None]),
-                        table=TablePlane.from_base_height(0.0, frame.T_base_cam))
+    # the sensor sees the bench well and the glass poorly: only a fifth of the tube's returns are kept
+    frame, res = plan_glass_view(mesh, XY, 0.01)
     model = res.objects[0].model
     assert model is not None and getattr(model, "pose", None) == "lying", model
     axis_base = frame.T_base_cam.apply_vectors(model.axis[None])[0]

@@ -195,7 +195,7 @@ def propose_from_depth(
     depth = np.asarray(depth_m, np.float32)
     H, W = depth.shape
     h = height_above_plane(depth, intrinsics, plane_normal, plane_offset_m)
-    r_lo, _, h_lo, h_hi = catalogue_ranges()
+    r_lo, r_hi, h_lo, h_hi = catalogue_ranges()
     noise = bench_noise(depth, h)
     floor = np.maximum(np.float32(cfg.recover_min_height_m), np.float32(cfg.recover_noise_k * noise) * depth)
     with np.errstate(invalid="ignore"):
@@ -217,7 +217,7 @@ def propose_from_depth(
     # wider than any vessel standing or lying by half again the pre-check's own limit (which would drop it after
     # the hull's cost): the room behind the bench, a wall
     grow = (1 + cfg.size_margin) * cfg.precheck_slack
-    too_wide_m = 1.5 * max(2 * catalogue_ranges()[1] * grow, h_hi * grow)
+    too_wide_m = 1.5 * max(2 * r_hi * grow, h_hi * grow)
     props: list[Proposal] = []
     for idx, sl in enumerate(ndimage.find_objects(labels), start=1):
         if sl is None:
