@@ -349,3 +349,29 @@ def test_precheck_seen_through_threshold_either_side(view):
         assert (res is None) == ok, (below, res)
         if not ok:
             assert res[0] == "not_on_bench" and "no bench there" in res[1]
+
+
+@pytest.mark.parametrize(("union_iou", "merged"), [(0.85, False), (0.92, True)])
+def test_pieces_whose_models_coincide_merge_only_when_the_union_is_explained_as_well(view, union_iou, merged):
+    # two touching pieces whose models stand at the same place (same foot and axis): before, such a pair was
+    # merged whatever the union's fit; a union one vessel explains worse than the better piece (0.85 < 0.90)
+    # holds a neighbour's pixels, and stays two detections (the weaker piece then fails on its own)
+    up, plane, centre, _, _ = view
+    a = np.zeros((K_D435.height, K_D435.width), bool)
+    a[300:400, 600:650] = True
+    b = np.zeros_like(a)
+    b[300:400, 650:680] = True
+    base = standing(up, centre, [0.0, H], [R, R])
+    ious = {a.tobytes(): 0.90, b.tobytes(): 0.60, (a | b).tobytes(): union_iou}
+
+    def fit(mask, occupied):  # hand-made models: the test is about the merge rule, not the fit
+        return replace(base, iou=ious[mask.tobytes()])
+
+    kept, rejected, _ = run_consistency(np.stack([a, b]), np.array([0.9, 0.8]), np.array([1, 1]), fit, None,
+                                        K_D435, (plane.normal, plane.offset_m), replace(CFG, recover=False, repair=False))
+    if merged:
+        assert [d.members for d in kept] == [[0, 1]] and rejected == []
+        assert (kept[0].mask == (a | b)).all()
+    else:
+        assert [d.members for d in kept] == [[0]] and (kept[0].mask == a).all()
+        assert [r["detections"] for r in rejected] == [[1]] and rejected[0]["code"] == "not_a_vessel_shape"

@@ -7,9 +7,10 @@ In order, for the masks of one frame (all in the camera frame, the bench plane k
 2. **Model** every other mask (the caller's ``fit``: standing or lying solid of revolution).
 3. **Merge**: two detections of one object become one. *Duplicates* (masks that mostly overlap and whose
    models coincide) keep the detection ranked higher by detector score x model IoU — no union, which would
-   add the other's stray pixels; *fragments* (touching pieces) are replaced by their union when one vessel
-   explains the union at least as well as the better-explained piece (two neighbouring vessels rarely pass: one
-   solid explains their union worse than either alone). At most ``4 x N`` union fits per frame.
+   add the other's stray pixels; *fragments* (touching pieces, or pieces whose models coincide) are replaced by
+   their union when one vessel explains the union at least as well as the better-explained piece (two
+   neighbouring vessels rarely pass: one solid explains their union worse than either alone). At most ``4 x N``
+   union fits per frame.
 4. **Verify** each survivor (:func:`transgrasp.shape.verify.check_model`): dropped with its reason.
 5. **Re-model** a kept outline that touched a dropped detection, without it as an occluder (it hides nothing).
 6. **Recover** (``recover``): vessels the detector missed, proposed from the raw depth where something stands
@@ -245,8 +246,10 @@ def _merge(
                 union = a.mask | b.mask
                 m_union = fit(union, occ)
                 parts = [m.iou if isinstance(m, ObjectModel) else 0.0 for m in (a.model, b.model)]
-                if not isinstance(m_union, ObjectModel) or (
-                        not same and m_union.iou < max(cfg.min_iou, max(parts))):
+                # one vessel must explain the union at least as well as it explains the better piece, also when
+                # the pieces' models coincide: a union it explains worse holds something else (a neighbour's
+                # piece; on held-out synthetic clutter such a merge cost a vessel its match)
+                if not isinstance(m_union, ObjectModel) or m_union.iou < max(cfg.min_iou, max(parts)):
                     continue
                 if check_model(m_union, union, depth_m, intrinsics, cfg, plane, occ) is not None:
                     continue
