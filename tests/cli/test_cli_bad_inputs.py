@@ -371,6 +371,9 @@ TRIALS = [
     ("out-is-a-file", ["--out", "{f}/a_file"], "not a folder"),
     ("out-unwritable", ["--out", "/proc/tg_trials"], "writable"),
     ("completion-weights-missing", ["--depth", "completed", "--completion-weights", "{f}/nothere"], "not found"),
+    ("masks-network-completed-depth", ["--masks", "network", "--depth", "completed"], "--depth raw or gt"),
+    ("masks-network-liquid", ["--masks", "network", "--liquid"], "not --liquid"),
+    ("masks-unknown", ["--masks", "oracle"], "invalid choice"),
 ]
 
 

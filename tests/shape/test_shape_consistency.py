@@ -367,8 +367,9 @@ def test_pieces_whose_models_coincide_merge_only_when_the_union_is_explained_as_
     def fit(mask, occupied):  # hand-made models: the test is about the merge rule, not the fit
         return replace(base, iou=ious[mask.tobytes()])
 
+    cfg = replace(CFG, recover=False, repair=False)
     kept, rejected, _ = run_consistency(np.stack([a, b]), np.array([0.9, 0.8]), np.array([1, 1]), fit, None,
-                                        K_D435, (plane.normal, plane.offset_m), replace(CFG, recover=False, repair=False))
+                                        K_D435, (plane.normal, plane.offset_m), cfg)
     if merged:
         assert [d.members for d in kept] == [[0, 1]] and rejected == []
         assert (kept[0].mask == (a | b)).all()

@@ -12,6 +12,7 @@ from transgrasp.core.errors import InputError
 SCENARIOS = ("single", "clutter")
 STRATEGIES = ("raw", "refined")
 DEPTHS = ("gt", "raw", "completed")
+MASKS = ("given", "network")
 
 
 def register(subparsers: Any) -> None:
@@ -43,6 +44,14 @@ def register(subparsers: Any) -> None:
         choices=DEPTHS,
         default="gt",
         help="depth the grasp is computed from: synth ground truth, D435 sensor model, or completed (default gt)",
+    )
+    p.add_argument(
+        "--masks",
+        choices=MASKS,
+        default=None,
+        help="instance masks: the scene's true masks (given, default) or the shipped detector with the consistency "
+        "stage on the rendered RGB (network: the target must be found, else the trial fails at perception; "
+        "compare with given-mask trials on the same renders: --masks given --set render_rgb=true)",
     )
     p.add_argument("--seed", type=int, default=0, metavar="S", help="first scene seed (default 0)")
     p.add_argument("--out", type=Path, default=Path("runs/trials"), metavar="DIR", help="output folder")
@@ -139,6 +148,12 @@ def run(args: argparse.Namespace) -> int:
         cfg = apply_overrides(cfg, args.overrides)
     if args.completion_weights is not None:
         cfg.completion_weights = str(args.completion_weights)
+    if args.masks is not None:
+        cfg.masks = args.masks
+    if cfg.masks == "network" and args.depth == "completed":
+        raise InputError("--masks network runs with --depth raw or gt (the completion network takes true masks)")
+    if cfg.masks == "network" and (args.liquid or args.label_candidates):
+        raise InputError("--masks network is for the success trials, not --liquid or --label-candidates")
     if args.depth == "completed" and not args.liquid:
         from transgrasp.trials.grasping import completer_for
 

@@ -108,7 +108,7 @@ def scene_trial(
         raise InputError(f"depth must be one of {DEPTHS}, got {depth!r}")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    sample, scene = generate_scene(seed, scenario, cfg.width, cfg.height, render_rgb=(depth == "completed"))
+    sample, scene = generate_scene(seed, scenario, cfg.width, cfg.height, render_rgb=cfg.renders_rgb(depth))
     bodies, targets = twin_scene(scene, np.asarray(sample.instance_ids))
     timings["scene_s"] = time.perf_counter() - t0
     if not targets:

@@ -7,11 +7,12 @@ from typing import Literal
 
 from transgrasp.sim.trial import TrialConfig
 
-__all__ = ["DEPTHS", "SCENARIOS", "STRATEGIES", "CampaignConfig"]
+__all__ = ["DEPTHS", "MASKS", "SCENARIOS", "STRATEGIES", "CampaignConfig"]
 
 STRATEGIES = ("raw", "refined")
 DEPTHS = ("gt", "raw", "completed")
 SCENARIOS = ("single", "clutter")
+MASKS = ("given", "network")
 
 
 @dataclass
@@ -34,3 +35,16 @@ class CampaignConfig:
     """Depth-completion weights for ``--depth completed`` (None = the shipped model)."""
     object_model: Literal["revolution", "off"] = "revolution"
     """The pipeline's one-view object models: 'revolution' (its default) or 'off' (the per-pixel cloud only)."""
+    masks: Literal["given", "network"] = "given"
+    """The instance masks the pipeline starts from: 'given' (the scene's true masks, every object's: the twin tests
+    the grasp stage alone) or 'network' (the shipped detector on the rendered RGB with the consistency stage, as
+    ``transgrasp grasp`` runs: the trial's target must be among the kept detections at mask IoU >= 0.5, else the
+    trial fails at perception)."""
+    render_rgb: bool = False
+    """Path-trace the RGB even when nothing needs it (``--masks network`` and ``--depth completed`` always do). The
+    sensor model measures the rendered texture, so its raw depth then differs from a flat-textured scene's: set it
+    for given-mask trials that are to be compared with ``--masks network`` on the same scenes."""
+
+    def renders_rgb(self, depth: str) -> bool:
+        """Whether a trial's scene is path-traced: the completion network and the detector look at its RGB."""
+        return depth == "completed" or self.masks == "network" or self.render_rgb

@@ -88,6 +88,8 @@ def prepare_candidates(
     from transgrasp.grasp import RefineConfig, SamplerConfig, TablePlane
     from transgrasp.pipeline import Pipeline, PipelineConfig
 
+    if cfg.masks == "network":
+        return _network_candidates(sample, scene, depth, target, cfg, seed)
     ids = np.asarray(sample.instance_ids)
     glass = np.stack([ids == o.object_id for o in scene.objects if o.transparent]) if depth == "completed" else None
     d = depth_for(sample, depth, cfg, glass)
@@ -129,6 +131,64 @@ def prepare_candidates(
     res = pipe(frame, instances=instances_from_masks(masks), depth_m=None if use_models else d, target=k,
                table=TablePlane.from_base_height(0.0, T_base_cam))
     obj = res.objects[k]
+    if obj.skipped:
+        return None, f"object {target}: {obj.skipped}"
+    if obj.scored is None or len(obj.scored) == 0:
+        return None, f"grasp:the sampler found no antipodal candidate on object {target}"
+    obj.scored.grasps.object_ids = np.full(len(obj.scored), int(target))
+    return obj.scored, ""
+
+
+_NETWORK_PIPELINES: dict[tuple[Any, ...], Any] = {}
+
+NETWORK_MATCH_IOU = 0.5
+"""The target counts as detected when a kept detection's mask overlaps its true mask by this IoU (the real-frame
+benchmark's "found")."""
+
+
+def _network_candidates(
+    sample: Any, scene: Any, depth: str, target: int, cfg: CampaignConfig, seed: int
+) -> tuple[Any, str]:
+    """``--masks network``: the user's default pipeline on the rendered frame — the shipped detector, the
+    consistency stage (with the recovery from the depth), the one-view models on the raw depth — and the scored
+    candidates of the kept detection that is the target (mask IoU >= ``NETWORK_MATCH_IOU``); or (None, reason)."""
+    from transgrasp.core.frame import RGBDFrame
+    from transgrasp.grasp import SamplerConfig, TablePlane
+    from transgrasp.pipeline import Pipeline, PipelineConfig
+
+    if depth not in ("raw", "gt"):
+        raise InputError(f"--masks network runs with --depth raw or gt, got {depth!r}")
+    key = (depth, cfg.object_model, cfg.min_cloud_points, cfg.max_scene_points, cfg.n_seeds, int(seed))
+    pipe = _NETWORK_PIPELINES.get(key)
+    if pipe is None:
+        pipe = Pipeline.from_pretrained(config=PipelineConfig(
+            segmentation="network",
+            depth="model" if depth == "raw" else "given",
+            depth_fallback="raw",
+            object_model=cfg.object_model,
+            normals="knn",
+            min_object_points=cfg.min_cloud_points,
+            max_scene_points=cfg.max_scene_points,
+            sampler=SamplerConfig(n_seeds=cfg.n_seeds, seed=int(seed)),
+            plan=False,
+            seed=int(seed),
+        ))
+        _NETWORK_PIPELINES.clear()  # one at a time: each holds the detector
+        _NETWORK_PIPELINES[key] = pipe
+    T_wc = scene.T_world_cam
+    T_base_cam = RigidTransform(T_wc.rotation, T_wc.translation, "cam", "base")
+    sensor = np.asarray(sample.depth_gt_m if depth == "gt" else sample.depth_raw_m, dtype=np.float32)
+    frame = RGBDFrame(np.asarray(sample.rgb), sensor, scene.intrinsics, nonfinite="zero")
+    res = pipe(frame, depth_m=sensor if depth == "gt" else None, table=TablePlane.from_base_height(0.0, T_base_cam))
+    true = np.asarray(sample.instance_ids) == target
+    if not true.any():
+        return None, f"object {target} is not visible in the frame"
+    ious = [float((m & true).sum() / (m | true).sum()) for m in res.instances.masks]
+    if not ious or max(ious) < NETWORK_MATCH_IOU:
+        best = f"{max(ious):.2f}" if ious else "none"
+        return None, (f"the detector and the consistency stage did not find object {target} "
+                      f"(best kept mask IoU {best}, need {NETWORK_MATCH_IOU})")
+    obj = res.objects[int(np.argmax(ious))]
     if obj.skipped:
         return None, f"object {target}: {obj.skipped}"
     if obj.scored is None or len(obj.scored) == 0:

@@ -24,7 +24,7 @@ def label_candidates(
 ) -> list[dict[str, Any]]:
     """Execute up to ``k`` candidates of one scene's target (spread over the raw ranking) → calibration rows."""
     cfg = cfg or CampaignConfig()
-    sample, scene = generate_scene(seed, scenario, cfg.width, cfg.height, render_rgb=(depth == "completed"))
+    sample, scene = generate_scene(seed, scenario, cfg.width, cfg.height, render_rgb=cfg.renders_rgb(depth))
     bodies, targets = twin_scene(scene, np.asarray(sample.instance_ids))
     if not targets:
         return []
