@@ -203,7 +203,12 @@ def propose_from_depth(
     if covered is not None and covered.any():
         z_cov = float(np.median(depth[covered & (depth > 0)])) if (covered & (depth > 0)).any() else 1.0
         k = max(1, int(np.ceil(cfg.recover_gap_m * intrinsics.fx / max(z_cov, 0.1))))
-        above &= ~ndimage.maximum_filter(covered.astype(np.uint8), size=2 * k + 1).astype(bool)
+        # dilated on the detections' bounding box only (a full-frame filter at 1280x720 costs ~10 ms)
+        rows, cols = np.flatnonzero(covered.any(axis=1)), np.flatnonzero(covered.any(axis=0))
+        v0, v1 = max(rows[0] - k, 0), min(rows[-1] + k + 1, H)
+        u0, u1 = max(cols[0] - k, 0), min(cols[-1] + k + 1, W)
+        above[v0:v1, u0:u1] &= ~ndimage.maximum_filter(covered[v0:v1, u0:u1].astype(np.uint8),
+                                                       size=2 * k + 1, mode="constant").astype(bool)
     if not above.any():
         return []
     z_typ = float(np.median(depth[above]))
