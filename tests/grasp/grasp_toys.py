@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from transgrasp.core.grasp import GraspGroup
+from transgrasp.grasp.refine import RefineConfig
+from transgrasp.grasp.sampler import SideSweepConfig
 
 
 def side_grasp(
@@ -29,3 +33,9 @@ def side_grasp(
 
 def stack(groups: list[GraspGroup]) -> GraspGroup:
     return GraspGroup(np.concatenate([g.array for g in groups]), "cam")
+
+
+def given_only(**kw: Any) -> RefineConfig:
+    """A RefineConfig that scores exactly the candidates handed in (the side sweep off): tests of the scoring."""
+    kw.setdefault("side_sweep", SideSweepConfig(enabled=False))
+    return RefineConfig(**kw)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from grasp_toys import side_grasp
+from grasp_toys import given_only, side_grasp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -14,7 +14,6 @@ from transgrasp.core.transform import RigidTransform, quat_to_matrix
 from transgrasp.geometry import PointCloud, fit_object_frame, knn_normals
 from transgrasp.grasp import (
     GateConfig,
-    RefineConfig,
     Refusal,
     SamplerConfig,
     TablePlane,
@@ -57,7 +56,7 @@ def test_sampler_outputs_feasible_antipodal_candidates(noisy) -> None:
 
 def test_raw_ranking_does_not_prefer_upright_centred_but_refined_does(noisy) -> None:
     sc, cloud, geo, cands = noisy
-    s = score_grasps(cands, cloud, geo, RefineConfig(), scene_points=sc.scene_points, table=sc.table)
+    s = score_grasps(cands, cloud, geo, given_only(), scene_points=sc.scene_points, table=sc.table)
     raw_top = cands[:5]
     assert isinstance(raw_top, GraspGroup)
     tilt_raw = np.degrees(np.abs(np.pi / 2 - np.arccos(np.clip(raw_top.approaches @ sc.axis, -1, 1))))
@@ -73,9 +72,9 @@ def test_raw_ranking_does_not_prefer_upright_centred_but_refined_does(noisy) -> 
 
 def test_fast_top_k_equals_exhaustive_ranking(noisy) -> None:
     sc, cloud, geo, cands = noisy
-    fast = score_grasps(cands, cloud, geo, RefineConfig(top_k=5, q1_batch=2), scene_points=sc.scene_points,
+    fast = score_grasps(cands, cloud, geo, given_only(top_k=5, q1_batch=2), scene_points=sc.scene_points,
                         table=sc.table)
-    full = score_grasps(cands, cloud, geo, RefineConfig(top_k=None), scene_points=sc.scene_points, table=sc.table)
+    full = score_grasps(cands, cloud, geo, given_only(top_k=None), scene_points=sc.scene_points, table=sc.table)
     assert len(full.order) >= 5
     np.testing.assert_array_equal(fast.order[:5], full.order[:5])
     np.testing.assert_array_equal(fast.components["final"][fast.order[:5]], full.components["final"][full.order[:5]])
@@ -113,7 +112,7 @@ def test_whole_scene_transform_keeps_scores(cyl, cyl_geometry) -> None:
     moved = transform_scene(cyl, T)
     g = side_grasp(cyl.centre + np.array([0.0, -0.01, -0.003]))
     geo_m = fit_object_frame(moved.cloud, up_hint=moved.table.normal)
-    cfg = RefineConfig(top_k=None, voxel_m=0.0)  # voxel thinning is tied to the frame's axes
+    cfg = given_only(top_k=None, voxel_m=0.0)  # voxel thinning is tied to the frame's axes
     a = score_grasps(g, cyl.cloud, cyl_geometry, cfg, scene_points=cyl.scene_points,
                      table=cyl.table)
     b = score_grasps(g.transformed(T), moved.cloud, geo_m, cfg, scene_points=moved.scene_points,
@@ -124,25 +123,25 @@ def test_whole_scene_transform_keeps_scores(cyl, cyl_geometry) -> None:
 
 def test_gates_refuse_with_counted_reasons(cyl, cyl_geometry) -> None:
     g = GraspGroup(np.concatenate([side_grasp(cyl.centre + np.array([0, -h, 0])).array for h in (0.0, 0.01)]))
-    cfg = RefineConfig(gates=GateConfig(max_tilt_deg=30.0, max_centroid_offset_m=0.001))
+    cfg = given_only(gates=GateConfig(max_tilt_deg=30.0, max_centroid_offset_m=0.001))
     s = score_grasps(g, cyl.cloud, cyl_geometry, cfg, scene_points=cyl.scene_points, table=cyl.table)
     assert len(s.order) == 1  # only the centred one is within 1 mm
-    tight = RefineConfig(gates=GateConfig(max_centroid_offset_m=0.001))
+    tight = given_only(gates=GateConfig(max_centroid_offset_m=0.001))
     g2 = GraspGroup(np.concatenate([side_grasp(cyl.centre + np.array([0, -h, 0])).array for h in (0.005, 0.01)]))
     r = score_grasps(g2, cyl.cloud, cyl_geometry, tight, table=cyl.table).choose()
     assert isinstance(r, Refusal)
     assert r.reasons == {"centroid_offset": 2} and r.n_candidates == 2 and "centroid_offset: 2" in r.message
     wide = side_grasp(cyl.centre, width_m=0.12)
-    r2 = score_grasps(wide, cyl.cloud, cyl_geometry, table=cyl.table).choose()
+    r2 = score_grasps(wide, cyl.cloud, cyl_geometry, given_only(), table=cyl.table).choose()
     assert isinstance(r2, Refusal) and r2.reasons.get("width") == 1
     # a grasp whose fingertips reach below the table collides
     low = side_grasp(cyl.centre + cyl.axis * -0.045, approach=(0.0, 1.0, 0.2))
-    r3 = score_grasps(low, cyl.cloud, cyl_geometry, RefineConfig(top_k=None), table=cyl.table)
+    r3 = score_grasps(low, cyl.cloud, cyl_geometry, given_only(top_k=None), table=cyl.table)
     assert r3.failures["collision"][0]
 
 
 def test_zero_candidates_is_a_refusal(cyl, cyl_geometry) -> None:
-    r = score_grasps(GraspGroup(), cyl.cloud, cyl_geometry).choose()
+    r = score_grasps(GraspGroup(), cyl.cloud, cyl_geometry, given_only()).choose()
     assert isinstance(r, Refusal) and r.reasons == {"no_candidates": 1}
 
 
@@ -189,9 +188,9 @@ def test_fast_equals_exhaustive_for_other_weights(noisy, top_k: int, w_q: float)
 
     sc, cloud, geo, cands = noisy
     weights = ScoreWeights(raw=0.2, radial=0.1, angle=0.1, centroid=0.1, anti=0.2, q=w_q)
-    fast = score_grasps(cands, cloud, geo, RefineConfig(top_k=top_k, weights=weights), scene_points=sc.scene_points,
+    fast = score_grasps(cands, cloud, geo, given_only(top_k=top_k, weights=weights), scene_points=sc.scene_points,
                         table=sc.table)
-    full = score_grasps(cands, cloud, geo, RefineConfig(top_k=None, weights=weights), scene_points=sc.scene_points,
+    full = score_grasps(cands, cloud, geo, given_only(top_k=None, weights=weights), scene_points=sc.scene_points,
                         table=sc.table)
     np.testing.assert_array_equal(fast.order[:top_k], full.order[:top_k])
     np.testing.assert_array_equal(fast.components["final"][fast.order[:top_k]],
@@ -205,8 +204,8 @@ def test_collision_gate_covers_the_approach_path(noisy) -> None:
     ys, xs = np.meshgrid(np.linspace(-0.05, 0.10, 40), np.linspace(-0.08, 0.08, 40))
     wall = np.column_stack([xs.ravel(), ys.ravel(), np.full(xs.size, front)])
     scene = np.concatenate([sc.scene_points, wall])
-    exhaustive = RefineConfig(top_k=None)
-    no_path = RefineConfig(top_k=None, gates=GateConfig(approach_path_m=()))
+    exhaustive = given_only(top_k=None)
+    no_path = given_only(top_k=None, gates=GateConfig(approach_path_m=()))
     with_path = score_grasps(cands, cloud, geo, exhaustive, scene_points=scene, table=sc.table)
     without = score_grasps(cands, cloud, geo, no_path, scene_points=scene, table=sc.table)
     g = GripperConfig()

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from grasp_toys import side_grasp, stack
+from grasp_toys import given_only, side_grasp, stack
 
 from transgrasp.grasp.analytic import cylinder_scene
 from transgrasp.grasp.quality import (
@@ -13,11 +13,11 @@ from transgrasp.grasp.quality import (
     q1_upper_bound,
     soft_finger_wrenches,
 )
-from transgrasp.grasp.refine import RefineConfig, score_grasps
+from transgrasp.grasp.refine import score_grasps
 
 
 def _score(cyl, geo, grasps, **cfg):
-    return score_grasps(grasps, cyl.cloud, geo, RefineConfig(top_k=None, **cfg), scene_points=cyl.scene_points,
+    return score_grasps(grasps, cyl.cloud, geo, given_only(top_k=None, **cfg), scene_points=cyl.scene_points,
                         table=cyl.table)
 
 
@@ -59,7 +59,7 @@ def test_closing_outside_friction_cone_has_zero_anti_and_q1() -> None:
     # closing axis 60° out of the horizontal, in the x–(up) plane: pads touch opposite rims
     tilted = (np.cos(np.radians(60)), -np.sin(np.radians(60)), 0.0)
     g = side_grasp(short.centre, closing=tilted, width_m=0.085)
-    s = score_grasps(g, short.cloud, geo, RefineConfig(top_k=None), scene_points=short.scene_points, table=short.table)
+    s = score_grasps(g, short.cloud, geo, given_only(top_k=None), scene_points=short.scene_points, table=short.table)
     assert s.components["anti"][0] == 0.0
     assert s.components["q1"][0] == 0.0
     assert s.failures["q1_zero"][0]

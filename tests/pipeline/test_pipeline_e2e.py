@@ -53,6 +53,7 @@ def test_all_candidates_gated_gives_refusal_counts(scene):
     frame, inst, depth = scene
     cfg = PipelineConfig(segmentation="given", depth="given")
     cfg.refine.gates.max_centroid_offset_m = 1e-5  # no sampled grasp is centred to 10 micrometres
+    cfg.refine.side_sweep.enabled = False  # (the side sweep's grasps are centred on the model's axis by construction)
     res = Pipeline(cfg)(frame, instances=inst, depth_m=depth)
     assert res.status == "refused"
     assert res.refusal is not None and res.refusal.reasons.get("centroid_offset", 0) > 0

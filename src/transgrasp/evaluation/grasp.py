@@ -181,8 +181,13 @@ def evaluate_grasp_quality(
             if len(cands) == 0:
                 skipped["no candidates"] = skipped.get("no candidates", 0) + 1
                 continue
-            raw_top1 = cands[int(np.argmax(cands.scores))]
-            assert isinstance(raw_top1, Grasp)
+            # the generator's own top-1: among the candidates it proposed (not the refiner's side sweep)
+            given = np.flatnonzero(obj.scored.given)
+            raw_top1: Grasp | None = None
+            if given.size:
+                top = cands[int(given[np.argmax(cands.scores[given])])]
+                assert isinstance(top, Grasp)
+                raw_top1 = top
             mode = "side" if gt.upright else "top"
             row: dict[str, Any] = {"sample_id": sample.sample_id, "object_id": oid, "ideal": mode,
                                    "gt_source": gt.source,
@@ -206,7 +211,16 @@ def evaluate_grasp_quality(
 
     out = compare_top1(col("raw", "angle_err_deg"), col("raw", "offset_mm"), col("refined", "angle_err_deg"),
                        col("refined", "offset_mm"), test)
+    refined_all = [r["refined"] for r in rows if r["refined"] is not None]
+
+    def stat(key: str) -> dict[str, float | None]:
+        v = np.array([r[key] for r in refined_all], dtype=np.float64)
+        return {"mean": float(v.mean()) if v.size else None, "std": float(v.std()) if v.size else None}
+
     out.update({
+        "refined_all": {"angle_err_deg": stat("angle_err_deg"), "offset_mm": stat("offset_mm"),
+                        "n": len(refined_all)},
+        "n_without_raw": sum(1 for r in rows if r["raw"] is None),
         "depth": depth,
         "object_model": object_model,
         "n_samples": n,

@@ -38,7 +38,14 @@ from transgrasp.grasp.refine import (
     normalise_scores,
     score_grasps,
 )
-from transgrasp.grasp.sampler import AntipodalSampler, SamplerConfig, sample_antipodal_grasps
+from transgrasp.grasp.sampler import (
+    AntipodalSampler,
+    SamplerConfig,
+    SideSweepConfig,
+    drop_isolated_points,
+    sample_antipodal_grasps,
+    side_sweep_grasps,
+)
 
 __all__ = [
     "CGN_GRIPPER_DEPTH_M",
@@ -55,10 +62,12 @@ __all__ = [
     "SamplerConfig",
     "ScoreWeights",
     "ScoredGrasps",
+    "SideSweepConfig",
     "TablePlane",
     "com_on_axis",
     "count_points_between_fingers",
     "cylinder_scene",
+    "drop_isolated_points",
     "from_contact_graspnet_poses",
     "from_graspnet",
     "gripper_collides",
@@ -68,6 +77,7 @@ __all__ = [
     "normalise_scores",
     "sample_antipodal_grasps",
     "score_grasps",
+    "side_sweep_grasps",
     "to_contact_graspnet_poses",
     "transform_scene",
     "vessel_com",

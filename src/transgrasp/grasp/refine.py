@@ -9,6 +9,13 @@ mass beyond a limit, whose Q1 is 0, that are wider than the stroke, that collide
 whose pads do not both touch the object. When none pass, :meth:`ScoredGrasps.choose`
 returns a :class:`Refusal` with the reasons counted — never a silent best-of-bad.
 
+For an upright object (side grasps) the candidates handed in are joined by the side sweep
+(``RefineConfig.side_sweep``, :func:`transgrasp.grasp.sampler.side_sweep_grasps`): side grasps across the
+object's axis at every height the centre-of-mass gate can pass, every approach direction and shallow tilts.
+They go through the same scores and gates (component ``swept`` = 1; :attr:`ScoredGrasps.given` marks the
+others, e.g. for a generator-only baseline). Scene points that no other point stands near are stray sensor
+returns and do not count as obstacles (``isolated_radius_m``).
+
 Speed (branch and bound, exact): stage A — the pose-only terms (S_raw, S_radial, S_angle,
 S_centroid) and gates (tilt, offset, width) — runs on all N candidates. Stage B — pad contacts,
 collisions, S_anti and a cheap Q1 upper bound (``quality.q1_upper_bound``) — and stage C — the
@@ -49,7 +56,15 @@ from transgrasp.grasp.quality import (
     radial_distance,
     soft_finger_wrenches,
 )
-from transgrasp.grasp.sampler import MAX_COORDINATE_M, check_object_cloud, check_object_geometry, voxel_downsample
+from transgrasp.grasp.sampler import (
+    MAX_COORDINATE_M,
+    SideSweepConfig,
+    check_object_cloud,
+    check_object_geometry,
+    drop_isolated_points,
+    side_sweep_grasps,
+    voxel_downsample,
+)
 
 __all__ = [
     "COMPONENTS",
@@ -173,8 +188,19 @@ class RefineConfig:
     """Box corners closer than this to the table collide."""
     min_collision_points: int = 2
     """Scene points inside a finger or palm box that count as a collision."""
+    isolated_radius_m: float = 0.006
+    """Scene points with fewer than ``isolated_min_neighbours`` others within this radius are stray sensor returns,
+    not obstacles (:func:`transgrasp.grasp.sampler.drop_isolated_points`)."""
+    isolated_min_neighbours: int = 2
+    """See ``isolated_radius_m``; 0 keeps every scene point."""
     gates: GateConfig = field(default_factory=GateConfig)
     """Safety gates."""
+    side_sweep: SideSweepConfig = field(default_factory=SideSweepConfig)
+    """For side grasps (an upright object), the candidates are joined by a grid of side grasps across the
+    object's axis (:func:`transgrasp.grasp.sampler.side_sweep_grasps`): every height, every approach direction
+    around it, shallow tilts. Around a crowded vessel the collision-free windows are narrow and the generator's
+    candidates (random seeds, 30° approach steps) rarely hit them; without the sweep the few free candidates left
+    are tilted or off-centre and the gates refuse them. ``side_sweep.enabled = False``: score only the given ones."""
     gripper: GripperConfig = field(default_factory=GripperConfig)
     """The gripper (stroke, fingers, pads)."""
 
@@ -203,9 +229,11 @@ class ScoredGrasps:
     """All candidates with every score component, gate result and the ranking.
 
     Attributes:
-        grasps: the candidates in input order (their score column is still ``S_raw``).
+        grasps: the given candidates in input order, then those of the refiner's side sweep (``swept``
+            component 1; see ``RefineConfig.side_sweep``); their score column is still ``S_raw``.
         components: name -> (N,) array: the six weighted terms (``COMPONENTS``), ``final``
-            (S_final), and diagnostics ``q1`` (unnormalised), ``tilt_deg``, ``axial_offset_m``,
+            (S_final), ``swept`` (1 for the side sweep's candidates, 0 for the given ones), and diagnostics
+            ``q1`` (unnormalised), ``tilt_deg``, ``axial_offset_m``,
             ``lateral_offset_m``, ``radial_dist_m``, ``theta_n_deg``, ``n_between``, ``upper_bound``.
             ``q``/``q1``/``final`` are NaN where Q1 was not computed.
         failures: gate name -> (N,) bool.
@@ -227,6 +255,11 @@ class ScoredGrasps:
 
     def __len__(self) -> int:
         return len(self.grasps)
+
+    @property
+    def given(self) -> np.ndarray:
+        """(N,) bool: the candidate was handed in (not added by the side sweep)."""
+        return np.asarray(self.components["swept"] == 0, dtype=bool)
 
     @property
     def passed(self) -> np.ndarray:
@@ -350,7 +383,6 @@ def score_grasps(
         if frame != cloud.frame:
             raise FrameMismatchError(f"{name} are in frame {frame!r} but the object cloud is in {cloud.frame!r}")
     g = cfg.gripper
-    n = len(grasps)
     centroid = np.asarray(geometry.centroid, dtype=np.float64)
     c_mass = centroid if com is None else np.asarray(com, dtype=np.float64).reshape(-1)
     if c_mass.shape != (3,) or not np.all(np.isfinite(c_mass)):
@@ -365,6 +397,19 @@ def score_grasps(
     n_visible = len(pts)
     if cfg.revolution_model == "auto" and geometry.axis_method == "normals":
         pts, nrm = revolution_contact_cloud(pts, centroid, axis)
+    raw_given = normalise_scores(grasps.scores)
+    n_given = len(grasps)
+    if mode == "side" and cfg.side_sweep.enabled:
+        ids = grasps.object_ids
+        # only heights the centre-of-mass gate can pass: the rest would be proposed to be refused
+        com_h = float((c_mass - centroid) @ axis) * (1.0 if axis @ up >= 0 else -1.0)
+        lim = cfg.gates.max_centroid_offset_m
+        swept = side_sweep_grasps(pts, nrm, geometry, cfg.side_sweep, cfg.gripper, table=table, frame=cloud.frame,
+                                  object_id=int(ids[0]) if len(ids) and np.all(ids == ids[0]) else -1,
+                                  height_window_m=(com_h - lim, com_h + lim))
+        if len(swept):
+            raw_given = np.concatenate([raw_given, swept.scores])
+            grasps = GraspGroup(np.concatenate([grasps.array, swept.array]), frame=grasps.frame)
     scene = pts if scene_points is None else np.asarray(scene_points, dtype=np.float64).reshape(-1, 3)
     if not np.all(np.isfinite(scene)):
         raise InputError("scene_points contain NaN/inf; drop invalid pixels first")
@@ -378,14 +423,28 @@ def score_grasps(
         scene = scene[table.height_of(scene) > cfg.table_clearance_m]
     scene, _ = voxel_downsample(scene, None, cfg.collision_voxel_m)
 
+    n = len(grasps)
     R = grasps.rotations
     t = grasps.translations.copy()
     w = grasps.widths.copy()
     d = grasps.depths.copy()
+    if n and len(scene) and cfg.isolated_min_neighbours > 0 and cfg.isolated_radius_m > 0:
+        # stray returns are judged only where a gripper box can reach: a sphere holding every candidate's boxes
+        # on its whole approach path (the sum of the box extents bounds their distance from the grasp centre)
+        mid = t.mean(axis=0)
+        box_reach = (max(float(d.max()), 0.0) + g.finger_length_m + g.palm_depth_m
+                     + max((*cfg.gates.approach_path_m, 0.0)) + float(w.max()) / 2 + g.finger_thickness_m
+                     + g.palm_width_m / 2 + g.palm_height_m / 2 + 0.5 * np.sqrt(3) * cfg.collision_voxel_m)
+        reach = float(np.linalg.norm(t - mid, axis=1).max()) + box_reach
+        dist = np.linalg.norm(scene - mid, axis=1)
+        scene = drop_isolated_points(scene[dist < reach + cfg.isolated_radius_m], cfg.isolated_radius_m,
+                                     cfg.isolated_min_neighbours)
+        scene = scene[np.linalg.norm(scene - mid, axis=1) < reach]
     nan = np.full(n, np.nan)
     comp: dict[str, np.ndarray] = {}
     # ---- stage A: pose-only terms and gates, all N candidates (no point cloud needed)
-    comp["raw"] = normalise_scores(grasps.scores)
+    comp["raw"] = raw_given
+    comp["swept"] = (np.arange(n) >= n_given).astype(np.float64)
     comp["radial_dist_m"] = radial_distance(t, centroid, axis) if n else np.zeros(0)
     comp["radial"] = np.exp(-comp["radial_dist_m"] ** 2 / (2 * cfg.sigma_radial_m**2))
     theta = approach_angle(R[:, :, 0], reference) if n else np.zeros(0)

@@ -18,7 +18,13 @@ Procedure (vectorised over all rays/candidates):
    point in the palm's footprint (fingertips ``depth = finger_length − that distance``);
 5. reject width > stroke and grasps with fewer than ``min_points_between`` object points in
    the jaws, score the rest, and test collisions of fingers and palm with the scene cloud and the
-   table plane in raw-score order until ``max_candidates`` collision-free ones are found.
+   table plane in raw-score order until ``max_candidates`` collision-free ones are found. Stray
+   sensor returns (a point with almost no other point near it, :func:`drop_isolated_points`) are
+   not obstacles.
+
+:func:`side_sweep_grasps` is the refiner's complement for upright vessels: a deterministic grid of side
+grasps across the object's axis (every height, every approach direction, shallow tilts), which finds the
+narrow free windows around a crowded vessel that random seeds rarely hit.
 """
 
 from __future__ import annotations
@@ -38,10 +44,13 @@ from transgrasp.grasp.gripper import GripperConfig, gripper_collides, local_plan
 __all__ = [
     "AntipodalSampler",
     "SamplerConfig",
+    "SideSweepConfig",
     "check_object_cloud",
     "check_object_geometry",
     "contact_depths",
+    "drop_isolated_points",
     "sample_antipodal_grasps",
+    "side_sweep_grasps",
     "voxel_downsample",
 ]
 
@@ -82,6 +91,11 @@ class SamplerConfig:
     """At most this many swept poses get contacts and a raw score (a seeded random subset beyond), bounding the cost."""
     table_clearance_m: float = 0.002
     """Box corners closer than this to the table collide."""
+    isolated_radius_m: float = 0.006
+    """Scene points with fewer than ``isolated_min_neighbours`` others within this radius are stray sensor returns
+    and are not obstacles (:func:`drop_isolated_points`)."""
+    isolated_min_neighbours: int = 2
+    """See ``isolated_radius_m``; 0 keeps every scene point."""
     align_to_table: bool = True
     """With a table, start each approach sweep at straight down (the table's -normal made orthogonal to the closing
     axis), so the sweep holds the exact top-down and the exactly horizontal side approaches; off: an arbitrary
@@ -138,6 +152,38 @@ def voxel_downsample(
     _, first = np.unique(flat, return_index=True)
     first = np.sort(first)
     return points[first], (None if normals is None else normals[first])
+
+
+def drop_isolated_points(points: np.ndarray, radius_m: float, min_neighbours: int) -> np.ndarray:
+    """(P', 3) ``points`` less the isolated ones: those with fewer than ``min_neighbours`` other points in the
+    3 × 3 × 3 block of cubic cells of side ``radius_m`` around their own cell (every point within ``radius_m`` of a
+    point is in its block, none farther than ``2 √3 radius_m``; a block, not a ball, keeps it to a few sorted
+    look-ups).
+
+    A depth sensor's stray returns around glass — flying pixels on a rim, the background seen through or past a
+    vessel, the tail of the table's noise just above the clearance — come one at a time, centimetres from any
+    other return, while every surface the gripper could hit (an opaque object, a glass neighbour's model, even a
+    pipette a few pixels wide) is seen by many returns a few millimetres apart. Two stray returns in a palm's
+    volume would otherwise veto a grasp. ``min_neighbours <= 0`` or ``radius_m <= 0`` keeps every point.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if min_neighbours <= 0 or radius_m <= 0 or len(pts) == 0:
+        return pts
+    keys = np.floor(pts / radius_m).astype(np.int64)
+    keys -= keys.min(axis=0) - 1  # a free cell on every side: neighbour keys never wrap
+    span = keys.max(axis=0) + 2
+    flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+    cells, inverse, per_cell = np.unique(flat, return_inverse=True, return_counts=True)
+    around = per_cell.copy()  # the points of the 27-cell block, each point itself included
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for dz in (-1, 0, 1):
+                if dx == dy == dz == 0:
+                    continue
+                nb = cells + (dx * span[1] + dy) * span[2] + dz
+                at = np.minimum(np.searchsorted(cells, nb), len(cells) - 1)
+                around += np.where(cells[at] == nb, per_cell[at], 0)
+    return pts[around[inverse.reshape(-1)] - 1 >= min_neighbours]
 
 
 def _perpendicular_basis(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -209,8 +255,10 @@ def sample_antipodal_grasps(
     if table is not None:  # the plane test covers the table; its points would only cost time
         scene = scene[table.height_of(scene) > cfg.table_clearance_m]
     scene, _ = voxel_downsample(scene, None, cfg.collision_voxel_m)
-    # crop the scene to where a gripper around this object can reach
+    # crop the scene to where a gripper around this object can reach (and a little more, for the stray-point test)
     reach = np.linalg.norm(pts.max(0) - pts.min(0)) / 2 + g.finger_length_m + g.palm_depth_m + g.palm_width_m / 2
+    scene = scene[np.linalg.norm(scene - pts.mean(0), axis=1) < reach + cfg.isolated_radius_m]
+    scene = drop_isolated_points(scene, cfg.isolated_radius_m, cfg.isolated_min_neighbours)
     scene = scene[np.linalg.norm(scene - pts.mean(0), axis=1) < reach]
 
     # 1-2: seeds and closing directions inside the cone around the inward normal
@@ -367,3 +415,146 @@ class AntipodalSampler:
     ) -> GraspGroup:
         return sample_antipodal_grasps(cloud, self.cfg, scene_points=scene_points, table=table, object_id=object_id,
                                        geometry=geometry)
+
+
+@dataclass
+class SideSweepConfig:
+    """A deterministic sweep of side grasps across an upright object's axis (see :func:`side_sweep_grasps`)."""
+
+    enabled: bool = True
+    """Propose the sweep's grasps (the refiner adds them to the candidates it is given; False: only those)."""
+    height_step_m: float = 0.010
+    """Spacing of the grasp heights along the axis (half a pad width), centred on the object frame's centroid."""
+    azimuth_step_deg: float = 5.0
+    """Spacing of the approach directions around the axis."""
+    elevations_deg: tuple[float, ...] = (0.0, 10.0, 20.0)
+    """Approach tilts from perpendicular to the axis (positive: coming from above); the antipodal sampler's
+    approach sweep adds coarser tilts."""
+    max_view_angle_deg: float = 90.0
+    """Keep approaches within this angle of the camera ray to the grasp centre (90 = camera side)."""
+    min_points_between: int = 5
+    """Object points needed between the pads (as :class:`SamplerConfig`)."""
+    saturation_points: int = 60
+    """Points between the pads at which the raw 'fill' term saturates at 1 (as :class:`SamplerConfig`)."""
+    depth_range_m: tuple[float, float] = (0.005, 0.04)
+    """Allowed fingertip depth beyond the grasp centre (as :class:`SamplerConfig`)."""
+    palm_margin_m: float = 0.005
+    """The palm stops this far short of the object (as :class:`SamplerConfig`)."""
+
+
+def side_sweep_grasps(
+    points: np.ndarray,
+    normals: np.ndarray,
+    geometry: ObjectGeometry,
+    cfg: SideSweepConfig,
+    gripper: GripperConfig,
+    *,
+    table: TablePlane | None = None,
+    frame: str = "cam",
+    object_id: int = -1,
+    height_window_m: tuple[float, float] | None = None,
+) -> GraspGroup:
+    """Side grasps whose closing line crosses the object's axis, on a grid of heights × azimuths × tilts.
+
+    Random antipodal seeds reach a crowded vessel's few free approach windows (a gap of 10–20° between two
+    neighbours) only by chance, and the sampler's approach sweep steps 30° at a time; this grid covers every
+    height of the object (``height_step_m``), every approach direction around it (``azimuth_step_deg``, camera
+    side) and the shallow tilts (``elevations_deg``) a side grasp of an upright vessel is best made with. Each
+    pose is centred between the object's extreme points along its closing axis inside the pads' band, opened to
+    that span plus the clearance, pushed to its contact depth (:func:`contact_depths`) and kept when both pads
+    touch the object with ``min_points_between`` points between them. The score column holds the sampler's
+    task-agnostic raw score (antipodality and fill). Nothing is tested for collisions here: the refiner's gates
+    do that for every candidate, approach path included.
+
+    Args:
+        points, normals: (P, 3) the object's contact cloud (its model surface, or the visible points with their
+            completed back) and outward unit normals, in ``frame``.
+        geometry: the object's frame (centroid, unit axis); the axis is turned to point up (toward the table's
+            normal when a table is given).
+        cfg: sweep settings; gripper: the gripper whose pads and stroke the grasps must fit.
+        table: the support plane (same frame), for the depth limit of downward approaches.
+        height_window_m: only heights (along the axis, from the centroid) in ``[lo, hi]``, e.g. where the
+            refiner's centre-of-mass gate can pass them; None: the object's whole height.
+
+    Returns:
+        GraspGroup in ``frame`` (empty when ``cfg.enabled`` is False or nothing fits), in grid order.
+    """
+    empty = GraspGroup(frame=frame)
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    nrm = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+    if not cfg.enabled or len(pts) < 2:
+        return empty
+    if cfg.height_step_m <= 0 or cfg.azimuth_step_deg <= 0:
+        raise InputError("SideSweepConfig height_step_m and azimuth_step_deg must be > 0")
+    g = gripper
+    centroid = np.asarray(geometry.centroid, dtype=np.float64)
+    axis = np.asarray(geometry.axis, dtype=np.float64)
+    axis = axis / np.linalg.norm(axis)
+    up_ref = axis if table is None else np.asarray(table.normal, dtype=np.float64)
+    if axis @ up_ref < 0:
+        axis = -axis
+    s = (pts - centroid) @ axis
+    half_band = g.finger_width_m / 2
+    k_lo = int(np.ceil((s.min() + half_band) / cfg.height_step_m - 1e-9))
+    k_hi = int(np.floor((s.max() - half_band) / cfg.height_step_m + 1e-9))
+    if k_hi < k_lo:
+        return empty
+    heights = cfg.height_step_m * np.arange(k_lo, k_hi + 1)
+    if height_window_m is not None:
+        heights = heights[(heights >= height_window_m[0] - 1e-9) & (heights <= height_window_m[1] + 1e-9)]
+        if heights.size == 0:
+            return empty
+    # azimuth 0 faces the camera (at the frame's origin), so the sweep is the same whatever the object's basis
+    toward_cam = -centroid - ((-centroid) @ axis) * axis
+    if np.linalg.norm(toward_cam) < 1e-9:
+        toward_cam = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 = toward_cam / np.linalg.norm(toward_cam)
+    e2 = np.cross(axis, e1)
+    phis = np.deg2rad(np.arange(0.0, 360.0 - 1e-9, cfg.azimuth_step_deg))
+    elev = np.deg2rad(np.asarray(cfg.elevations_deg, dtype=np.float64).reshape(-1))
+    hh, ee, pp = np.meshgrid(heights, elev, phis, indexing="ij")
+    hh, ee, pp = hh.reshape(-1), ee.reshape(-1), pp.reshape(-1)
+    radial = np.cos(pp)[:, None] * e1 + np.sin(pp)[:, None] * e2  # from the axis toward the gripper
+    a = -np.cos(ee)[:, None] * radial - np.sin(ee)[:, None] * axis  # approach: toward the object (down when e > 0)
+    y = np.cross(axis[None, :], radial)  # closing axis: horizontal, perpendicular to the approach
+    z = np.cross(a, y)
+    c = centroid + hh[:, None] * axis
+    view = c / np.maximum(np.linalg.norm(c, axis=1, keepdims=True), 1e-9)
+    fwd = np.einsum("ni,ni->n", a, view) >= np.cos(np.deg2rad(cfg.max_view_angle_deg)) - 1e-9
+    R = np.stack([a, y, z], axis=2)[fwd]
+    c = c[fwd]
+    if len(R) == 0:
+        return empty
+    # centre and width: the object's extreme points along the closing axis inside the pads' band
+    pts_T = np.ascontiguousarray(pts.T.astype(np.float32))
+    lo = np.full(len(R), np.inf)
+    hi = np.full(len(R), -np.inf)
+    chunk = int(np.clip(2**17 // max(len(pts), 1), 8, 256))
+    for start in range(0, len(R), chunk):
+        sl = slice(start, start + chunk)
+        q = local_planes(pts_T, R[sl].astype(np.float32), c[sl].astype(np.float32))
+        band = (np.abs(q[:, 2]) <= half_band) & (np.abs(q[:, 0]) <= g.finger_length_m)
+        lo[sl] = np.where(band, q[:, 1], np.inf).min(axis=1)
+        hi[sl] = np.where(band, q[:, 1], -np.inf).max(axis=1)
+    found = np.isfinite(lo) & np.isfinite(hi)
+    R, c, lo, hi = R[found], c[found], lo[found], hi[found]
+    c = c + ((lo + hi) / 2)[:, None] * R[:, :, 1]
+    w = (hi - lo) + 2 * g.clearance_m
+    fits = (w <= g.stroke_m) & (w >= g.min_width_m)
+    R, c, w = R[fits], c[fits], w[fits]
+    if len(R) == 0:
+        return empty
+    depths = contact_depths(pts, R, c, w, g, cfg.depth_range_m, cfg.palm_margin_m, table)
+    con = jaw_contacts(pts, nrm, R, c, w, depths, g)
+    good = con.valid & (con.n_between >= cfg.min_points_between)
+    if not np.any(good):
+        return empty
+    closing = R[good][:, :, 1]
+    normals_c = con.normals[good]
+    antipodality = np.clip(np.minimum(np.einsum("ni,ni->n", normals_c[:, 0], -closing),
+                                      np.einsum("ni,ni->n", normals_c[:, 1], closing)), 0, 1)
+    fill = np.clip(con.n_between[good] / cfg.saturation_points, 0.0, 1.0)
+    return GraspGroup.from_poses(
+        R[good], c[good], widths_m=w[good], scores=0.5 * antipodality + 0.5 * fill, heights_m=g.finger_width_m,
+        depths_m=depths[good], object_ids=object_id, frame=frame, check=False,
+    )

@@ -9,6 +9,7 @@ to the world with the scene's ``T_world_cam``.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -140,8 +141,12 @@ def prepare_candidates(
 def pick_candidate(scored: Any, strategy: str) -> tuple[int | None, str]:
     """Index of the candidate a strategy executes (or None and the refusal reason)."""
     if strategy == "raw":
-        # The task-agnostic baseline executes the top raw score, gates ignored (as GraspNet's top-1).
-        return int(np.argmax(scored.components["raw"])), ""
+        # The task-agnostic baseline executes the top raw score, gates ignored (as GraspNet's top-1), among the
+        # generator's own candidates (the refiner's side sweep is part of the refined strategy only).
+        given = np.flatnonzero(scored.given)
+        if given.size == 0:
+            return None, "the sampler found no antipodal candidate (the side sweep belongs to the refined strategy)"
+        return int(given[np.argmax(scored.components["raw"][given])]), ""
     if strategy == "refined":
         if len(scored.order) == 0:
             return None, f"refined scoring refused every candidate: {scored.refusal().message}"
@@ -158,19 +163,29 @@ def execute_candidate(
     cfg: CampaignConfig,
     keep_robot: bool = False,
 ) -> tuple[dict[str, Any], TrialOutcome]:
-    """Run the twin trial of candidate ``i`` (camera frame) of ``target``."""
+    """Run the twin trial of candidate ``i`` (camera frame) of ``target``.
+
+    The gripper comes in opened to the grasp's own width (pads ``clearance`` off the object), the opening whose
+    fingers the collision gate tested along the approach path, unless the campaign's plan names an opening
+    (``trial.execution.plan.open_width_m``): opened to the full stroke, a 45 mm grasp of a crowded vessel would
+    come in with its fingers 20 mm farther out on each side than the gate checked, into a neighbour.
+    """
     rec = grasp_record(scored, i, T_world_cam)
     T = np.asarray(rec["T_world_grasp"])
     # Grasp rotations come through float32 arrays; re-orthonormalise (SVD) before planning.
     U, _, Vt = np.linalg.svd(T[:3, :3])
     T_base_grasp = RigidTransform(U @ Vt, T[:3, 3], "grasp", "base")
+    trial_cfg = cfg.trial
+    if trial_cfg.execution.plan.open_width_m is None:
+        plan_cfg = replace(trial_cfg.execution.plan, open_width_m=float(rec["width_m"]))
+        trial_cfg = replace(trial_cfg, execution=replace(trial_cfg.execution, plan=plan_cfg))
     out = run_trial(
         bodies,
         target,
         T_base_grasp,
         width_m=float(rec["width_m"]),
         depth_m=float(rec["depth_m"]),
-        config=cfg.trial,
+        config=trial_cfg,
         keep_robot=keep_robot,
     )
     return rec, out
