@@ -106,6 +106,9 @@ def evaluate_grasp_quality(
     Only transparent (vessel) instances are evaluated; distractors are scene. An object
     whose refinement refuses is counted in ``n_refused`` and left out of the paired
     statistics (it has no refined top-1); objects without enough depth are ``n_skipped``.
+    The raw top-1 is the generator's best among its own candidates (the refiner's side sweep
+    is not part of it); an object where only the sweep found candidates has no raw top-1
+    (``n_without_raw``) and counts in ``refined_all`` (every refined top-1) but not in the pairs.
     """
     from transgrasp.core.frame import RGBDFrame
     from transgrasp.datasets import instances_from_masks
