@@ -106,6 +106,9 @@ def evaluate_grasp_quality(
     Only transparent (vessel) instances are evaluated; distractors are scene. An object
     whose refinement refuses is counted in ``n_refused`` and left out of the paired
     statistics (it has no refined top-1); objects without enough depth are ``n_skipped``.
+    The raw top-1 is the generator's best among its own candidates (the refiner's side sweep
+    is not part of it); an object where only the sweep found candidates has no raw top-1
+    (``n_without_raw``) and counts in ``refined_all`` (every refined top-1) but not in the pairs.
     """
     from transgrasp.core.frame import RGBDFrame
     from transgrasp.datasets import instances_from_masks
@@ -181,8 +184,13 @@ def evaluate_grasp_quality(
             if len(cands) == 0:
                 skipped["no candidates"] = skipped.get("no candidates", 0) + 1
                 continue
-            raw_top1 = cands[int(np.argmax(cands.scores))]
-            assert isinstance(raw_top1, Grasp)
+            # the generator's own top-1: among the candidates it proposed (not the refiner's side sweep)
+            given = np.flatnonzero(obj.scored.given)
+            raw_top1: Grasp | None = None
+            if given.size:
+                top = cands[int(given[np.argmax(cands.scores[given])])]
+                assert isinstance(top, Grasp)
+                raw_top1 = top
             mode = "side" if gt.upright else "top"
             row: dict[str, Any] = {"sample_id": sample.sample_id, "object_id": oid, "ideal": mode,
                                    "gt_source": gt.source,
@@ -206,7 +214,16 @@ def evaluate_grasp_quality(
 
     out = compare_top1(col("raw", "angle_err_deg"), col("raw", "offset_mm"), col("refined", "angle_err_deg"),
                        col("refined", "offset_mm"), test)
+    refined_all = [r["refined"] for r in rows if r["refined"] is not None]
+
+    def stat(key: str) -> dict[str, float | None]:
+        v = np.array([r[key] for r in refined_all], dtype=np.float64)
+        return {"mean": float(v.mean()) if v.size else None, "std": float(v.std()) if v.size else None}
+
     out.update({
+        "refined_all": {"angle_err_deg": stat("angle_err_deg"), "offset_mm": stat("offset_mm"),
+                        "n": len(refined_all)},
+        "n_without_raw": sum(1 for r in rows if r["raw"] is None),
         "depth": depth,
         "object_model": object_model,
         "n_samples": n,
