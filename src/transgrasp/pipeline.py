@@ -24,7 +24,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -785,10 +785,15 @@ class Pipeline:
         from transgrasp.execution import UnreachablePlanError, plan_pick_and_place
 
         T_base_grasp = frame.T_base_cam @ grasp.pose(grasp_frame="grasp")
+        execution = self.config.execution
+        if execution.plan.open_width_m is None:
+            # the fingers open to the width the collision gate checked them at: opened to the full stroke they
+            # sweep space beside a crowded vessel that no test cleared (in the twin they pushed neighbours)
+            execution = replace(execution, plan=replace(execution.plan, open_width_m=float(grasp.width)))
         try:
             vessel, fill = liquid if liquid is not None else (None, None)
             plan = plan_pick_and_place(
-                T_base_grasp, self.config.execution, grasp_depth_m=grasp.depth, vessel=vessel, fill=fill
+                T_base_grasp, execution, grasp_depth_m=grasp.depth, vessel=vessel, fill=fill
             )
             return plan, None
         except UnreachablePlanError as exc:

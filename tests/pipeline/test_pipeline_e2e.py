@@ -28,6 +28,10 @@ def test_upright_cylinder_gets_a_centred_side_grasp_and_a_plan(scene):
     assert np.hypot(centre[0] - OBJECT_XY[0], centre[1] - OBJECT_XY[1]) < 0.015  # through the axis
     assert abs(centre[2] - 0.05) < 0.03  # near the centroid height
     assert res.plan is not None and res.plan.duration_s > 3.0
+    # the fingers open to the width the collision gate checked, not to the full stroke
+    opens = [c for c in res.plan.gripper_commands if c.action == "open"]
+    assert opens and all(c.width_m == pytest.approx(g.width) for c in opens)
+    assert g.width < 0.085  # narrower than the stroke: the test can tell the two apart
     assert set(res.timings_s) >= {"segmentation", "depth", "geometry", "candidates", "refine", "plan", "total"}
     doc = res.to_json()
     assert doc["status"] == "ok" and doc["chosen"]["object_index"] == 0
