@@ -85,9 +85,8 @@ def prepare_candidates(
     ``exhaustive``: every component (incl. antipodality and Q1) for every candidate, as calibration labels
     need; otherwise the refiner computes the expensive terms only where its ranking needs them.
     """
-    from transgrasp.core.frame import RGBDFrame
-    from transgrasp.grasp import RefineConfig, SamplerConfig, TablePlane
-    from transgrasp.pipeline import Pipeline, PipelineConfig
+    from transgrasp.datasets import instances_from_masks
+    from transgrasp.pipeline import Pipeline
 
     if cfg.masks == "network":
         return _network_candidates(sample, scene, depth, target, cfg, seed)
@@ -104,34 +103,52 @@ def prepare_candidates(
     n = int((mask & (d > 0)).sum())
     if cfg.object_model == "off" and n < cfg.min_cloud_points:
         return None, f"only {n} valid {depth} depth points on object {target} (< {cfg.min_cloud_points})"
+    use_models = depth == "raw" and cfg.object_model != "off"
+    pipe = Pipeline(_pipeline_config(cfg, depth, seed, "given", exhaustive=exhaustive))
+    frame, table = _sensor_frame(sample, scene, depth)
+    res = pipe(frame, instances=instances_from_masks(masks), depth_m=None if use_models else d, target=k,
+               table=table)
+    return _target_candidates(res.objects[k], target)
+
+
+def _pipeline_config(cfg: CampaignConfig, depth: str, seed: int, segmentation: str, *,
+                     exhaustive: bool = False) -> Any:
+    """The pipeline a trial runs: raw depth takes the user's default path (the models' depth inside the masks, the
+    raw depth elsewhere); the ground-truth and the completed depth are handed in as they are."""
+    from transgrasp.grasp import RefineConfig, SamplerConfig
+    from transgrasp.pipeline import PipelineConfig
+
+    use_models = depth == "raw" and cfg.object_model != "off"
+    return PipelineConfig(
+        segmentation=segmentation,  # type: ignore[arg-type]
+        depth="model" if use_models else "given",
+        depth_fallback="raw",
+        object_model=cfg.object_model,
+        normals="knn",
+        min_object_points=cfg.min_cloud_points,
+        max_scene_points=cfg.max_scene_points,
+        sampler=SamplerConfig(n_seeds=cfg.n_seeds, seed=int(seed)),
+        refine=RefineConfig(top_k=None) if exhaustive else RefineConfig(),
+        plan=False,  # the twin plans and executes itself
+        seed=int(seed),
+    )
+
+
+def _sensor_frame(sample: Any, scene: Any, depth: str) -> tuple[Any, Any]:
+    """The sensor's frame (its raw depth is the object models' evidence; the true depth for the gt ablation) and the
+    bench's known plane in the camera frame."""
+    from transgrasp.core.frame import RGBDFrame
+    from transgrasp.grasp import TablePlane
+
     T_wc = scene.T_world_cam
     T_base_cam = RigidTransform(T_wc.rotation, T_wc.translation, "cam", "base")
-    # raw depth: the user's default path (the models' depth inside the masks, the raw depth elsewhere); the
-    # ground-truth and the completed depth are handed in as they are
-    use_models = depth == "raw" and cfg.object_model != "off"
-    pipe = Pipeline(
-        PipelineConfig(
-            segmentation="given",
-            depth="model" if use_models else "given",
-            depth_fallback="raw",
-            object_model=cfg.object_model,
-            normals="knn",
-            min_object_points=cfg.min_cloud_points,
-            max_scene_points=cfg.max_scene_points,
-            sampler=SamplerConfig(n_seeds=cfg.n_seeds, seed=int(seed)),
-            refine=RefineConfig(top_k=None) if exhaustive else RefineConfig(),
-            plan=False,  # the twin plans and executes itself
-            seed=int(seed),
-        )
-    )
-    # the sensor's frame: its raw depth is the object models' evidence (the true depth for the gt ablation)
     sensor = np.asarray(sample.depth_gt_m if depth == "gt" else sample.depth_raw_m, dtype=np.float32)
     frame = RGBDFrame(np.asarray(sample.rgb), sensor, scene.intrinsics, nonfinite="zero")
-    from transgrasp.datasets import instances_from_masks
+    return frame, TablePlane.from_base_height(0.0, T_base_cam)
 
-    res = pipe(frame, instances=instances_from_masks(masks), depth_m=None if use_models else d, target=k,
-               table=TablePlane.from_base_height(0.0, T_base_cam))
-    obj = res.objects[k]
+
+def _target_candidates(obj: Any, target: int) -> tuple[Any, str]:
+    """The target's scored candidates (object ids set to the scene's), or (None, reason)."""
     if obj.skipped:
         return None, f"object {target}: {obj.skipped}"
     if obj.scored is None or len(obj.scored) == 0:
@@ -153,34 +170,19 @@ def _network_candidates(
     """``--masks network``: the user's default pipeline on the rendered frame — the shipped detector, the
     consistency stage (with the recovery from the depth), the one-view models on the raw depth — and the scored
     candidates of the kept detection that is the target (mask IoU >= ``NETWORK_MATCH_IOU``); or (None, reason)."""
-    from transgrasp.core.frame import RGBDFrame
-    from transgrasp.grasp import SamplerConfig, TablePlane
-    from transgrasp.pipeline import Pipeline, PipelineConfig
+    from transgrasp.pipeline import Pipeline
 
     if depth not in ("raw", "gt"):
         raise InputError(f"--masks network runs with --depth raw or gt, got {depth!r}")
     key = (depth, cfg.object_model, cfg.min_cloud_points, cfg.max_scene_points, cfg.n_seeds, int(seed))
     pipe = _NETWORK_PIPELINES.get(key)
     if pipe is None:
-        pipe = Pipeline.from_pretrained(config=PipelineConfig(
-            segmentation="network",
-            depth="model" if depth == "raw" else "given",
-            depth_fallback="raw",
-            object_model=cfg.object_model,
-            normals="knn",
-            min_object_points=cfg.min_cloud_points,
-            max_scene_points=cfg.max_scene_points,
-            sampler=SamplerConfig(n_seeds=cfg.n_seeds, seed=int(seed)),
-            plan=False,
-            seed=int(seed),
-        ))
+        pipe = Pipeline.from_pretrained(config=_pipeline_config(cfg, depth, seed, "network"))
         _NETWORK_PIPELINES.clear()  # one at a time: each holds the detector
         _NETWORK_PIPELINES[key] = pipe
-    T_wc = scene.T_world_cam
-    T_base_cam = RigidTransform(T_wc.rotation, T_wc.translation, "cam", "base")
-    sensor = np.asarray(sample.depth_gt_m if depth == "gt" else sample.depth_raw_m, dtype=np.float32)
-    frame = RGBDFrame(np.asarray(sample.rgb), sensor, scene.intrinsics, nonfinite="zero")
-    res = pipe(frame, depth_m=sensor if depth == "gt" else None, table=TablePlane.from_base_height(0.0, T_base_cam))
+    frame, table = _sensor_frame(sample, scene, depth)
+    use_models = depth == "raw" and cfg.object_model != "off"
+    res = pipe(frame, depth_m=None if use_models else frame.depth_m, table=table)
     true = np.asarray(sample.instance_ids) == target
     if not true.any():
         return None, f"object {target} is not visible in the frame"
@@ -189,13 +191,7 @@ def _network_candidates(
         best = f"{max(ious):.2f}" if ious else "none"
         return None, (f"the detector and the consistency stage did not find object {target} "
                       f"(best kept mask IoU {best}, need {NETWORK_MATCH_IOU})")
-    obj = res.objects[int(np.argmax(ious))]
-    if obj.skipped:
-        return None, f"object {target}: {obj.skipped}"
-    if obj.scored is None or len(obj.scored) == 0:
-        return None, f"grasp:the sampler found no antipodal candidate on object {target}"
-    obj.scored.grasps.object_ids = np.full(len(obj.scored), int(target))
-    return obj.scored, ""
+    return _target_candidates(res.objects[int(np.argmax(ious))], target)
 
 
 def pick_candidate(scored: Any, strategy: str) -> tuple[int | None, str]:
