@@ -245,6 +245,55 @@ class BoxModel(ObjectModel):
 
 
 # ------------------------------------------------------------------------ fitting
+class _GridCount:
+    """How many of a fixed set of integer pixel positions lie inside a convex polygon, counted row by row.
+
+    A convex polygon meets each pixel row in one interval, whose ends follow from its edges' half-planes; the
+    points in it are the difference of two entries of the row's cumulative count. The same count as testing every
+    point against every edge (what this replaced: 0.3-1 ms per candidate on a 1280x720 mask, 20-40 µs now),
+    except for points within float rounding (~1e-6 px) of an edge.
+    """
+
+    def __init__(self, uv: np.ndarray):
+        uv = np.asarray(uv).reshape(-1, 2)
+        self.n = len(uv)
+        if not self.n:
+            return
+        u, v = np.rint(uv[:, 0]).astype(np.int64), np.rint(uv[:, 1]).astype(np.int64)
+        self.u0, self.u1, v0 = int(u.min()), int(u.max()), int(v.min())
+        counts = np.zeros((int(v.max()) - v0 + 1, self.u1 - self.u0 + 2), np.int64)
+        np.add.at(counts, (v - v0, u - self.u0 + 1), 1)
+        self.cum = np.cumsum(counts, axis=1)  # cum[r, j]: points of row r in columns u0 .. u0 + j - 1
+        self.rows = np.arange(v0, v0 + counts.shape[0], dtype=np.float64)
+        self.r_idx = np.arange(counts.shape[0])
+
+    def count(self, eq: np.ndarray) -> int:
+        """Points ``p`` with ``eq[:, :2] @ p + eq[:, 2] <= 0`` for every row of ``eq`` (the polygon's half-planes)."""
+        if not self.n:
+            return 0
+        a, b, c = eq[:, 0], eq[:, 1], eq[:, 2]
+        rhs = -(np.outer(self.rows, b) + c)  # (rows, edges): a·u <= rhs
+        lo = np.full(len(self.rows), float(self.u0))
+        hi = np.full(len(self.rows), float(self.u1))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            pos, neg = a > 0, a < 0
+            if pos.any():
+                hi = np.minimum(hi, (rhs[:, pos] / a[pos]).min(axis=1))
+            if neg.any():
+                lo = np.maximum(lo, (rhs[:, neg] / a[neg]).max(axis=1))
+        flat = ~(pos | neg)
+        ok = hi >= lo
+        if flat.any():
+            ok &= (rhs[:, flat] >= 0).all(axis=1)
+        if not ok.any():
+            return 0
+        r = self.r_idx[ok]
+        j_lo = np.ceil(lo[ok]).astype(np.int64) - self.u0
+        j_hi = np.floor(hi[ok]).astype(np.int64) - self.u0 + 1
+        n = self.cum[r, np.maximum(j_hi, 0)] - self.cum[r, np.maximum(j_lo, 0)]
+        return int(np.maximum(n, 0).sum())
+
+
 class _Scorer:
     """Silhouette IoU of candidate prisms against a prepared mask (convex hull of the projected corners).
 
@@ -264,17 +313,10 @@ class _Scorer:
             self.n_core = int(core.sum())
             iv, iu = np.nonzero(sil.inside & ~core)
             uv = np.column_stack([iu + sil.x0, iv + sil.y0]).astype(float)
-        self.in_uv = np.ascontiguousarray(uv[:: self.stride], dtype=np.float32)
+        self.inside = _GridCount(uv[:: self.stride])
         self.n_in = len(sil.in_uv)
         bv, bu = np.nonzero(sil.blocked)
-        self.blocked_uv = np.column_stack([bu + sil.x0, bv + sil.y0])[:: self.stride].astype(np.float32)
-
-    def _n_inside(self, uv: np.ndarray, eq: np.ndarray) -> float:
-        if not len(uv):
-            return 0.0
-        m = uv @ eq[:, :2].T.astype(np.float32)
-        m += eq[:, 2].astype(np.float32)
-        return float(np.count_nonzero(m.max(axis=1) <= 0)) * self.stride
+        self.blocked = _GridCount(np.column_stack([bu + sil.x0, bv + sil.y0])[:: self.stride])
 
     def iou(self, corners: np.ndarray) -> float:
         """The IoU of the prism with ``corners`` (8, 3) against the mask (0 when it is not in front of the camera)."""
@@ -287,8 +329,8 @@ class _Scorer:
         except QhullError:
             return 0.0
         eq = h.equations
-        inter = min(self.n_core + self._n_inside(self.in_uv, eq), float(self.n_in))
-        area = float(h.volume) - self._n_inside(self.blocked_uv, eq)  # the polygon's area in pixels
+        inter = min(self.n_core + float(self.inside.count(eq) * self.stride), float(self.n_in))
+        area = float(h.volume) - float(self.blocked.count(eq) * self.stride)  # the polygon's area in pixels
         union = self.n_in + max(area - inter, 0.0)
         return inter / union if union > 0 else 0.0
 
@@ -444,14 +486,15 @@ def fit_standing_box(
         return NoModel(f"the footprint under this mask would be {ext[0] * 1e3:.0f} x {ext[1] * 1e3:.0f} mm — not a "
                        "lab vessel", "implausible_size")
 
+    # e_l = up x e_w, with up x E[0] = E[1] and up x E[1] = -E[0] (E, up right-handed): no cross product per call
+    base = -cam_h * up
+
     def corners(p: np.ndarray) -> np.ndarray:
         yw, c1, c2, w, length, h = p
         c, s = np.cos(yw), np.sin(yw)
-        ew2, el2 = np.array([c, s]), np.array([-s, c])
-        xy_c = c1 * ew2 + c2 * el2
-        ew = E.T @ ew2
-        el = np.cross(up, ew)
-        foot = -cam_h * up + E.T @ xy_c
+        ew = c * E[0] + s * E[1]
+        el = c * E[1] - s * E[0]
+        foot = base + (c1 * c - c2 * s) * E[0] + (c1 * s + c2 * c) * E[1]
         R = np.stack([ew, el, up])
         return foot + (_SIGNS * np.array([w, length, h])) @ R
 
