@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from transgrasp.shape.box import _GridCount
+from transgrasp.shape.box import _GridCount, _hull
 
 
 def _brute(uv: np.ndarray, eq: np.ndarray) -> int:
@@ -36,3 +36,27 @@ def test_count_of_a_hand_made_square_and_of_empty_sets() -> None:
     far = ConvexHull(np.array([[20.0, 20.0], [25.0, 20.0], [25.0, 25.0], [20.0, 25.0]])).equations
     assert grid.count(far) == 0
     assert _GridCount(np.zeros((0, 2))).count(eq) == 0
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_hull_half_planes_and_area_match_qhull(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    for _ in range(40):
+        pts = rng.uniform(-50, 900, (8, 2))
+        eq, area = _hull(pts)
+        ref = ConvexHull(pts)
+        assert area == pytest.approx(ref.volume, rel=1e-12)
+        # the same polygon: the same half-planes, in any order
+        assert len(eq) == len(ref.equations)
+        for row in ref.equations:
+            assert np.min(np.abs(eq - row).max(axis=1)) < 1e-9
+        # every input point inside or on it, a point just past an edge outside
+        assert (pts @ eq[:, :2].T + eq[:, 2]).max() < 1e-9
+        a, b = ref.simplices[0]  # the edge of equations[0]
+        mid = 0.5 * (pts[a] + pts[b]) + 1e-3 * ref.equations[0, :2]
+        assert (eq[:, :2] @ mid + eq[:, 2]).max() > 0
+
+
+def test_hull_of_collinear_points_is_degenerate() -> None:
+    line = np.column_stack([np.linspace(0, 10, 8), 2 * np.linspace(0, 10, 8) + 1])
+    assert _hull(line) is None

@@ -34,10 +34,10 @@ from typing import Any, Literal
 import numpy as np
 from scipy import ndimage
 from scipy.optimize import minimize
-from scipy.spatial import ConvexHull, QhullError
 
 from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.errors import InputError
+from transgrasp.core.io import cv2 as _cv2
 from transgrasp.geometry.fitting import ObjectGeometry
 from transgrasp.shape.fit import PlaneLike, ShapeConfig, Silhouette, prepare_silhouette, scale_from_returns
 from transgrasp.shape.model import NoModel, ObjectModel, Quality, orthonormal_pair
@@ -294,6 +294,29 @@ class _GridCount:
         return int(np.maximum(n, 0).sum())
 
 
+def _hull(uv: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """The convex hull of points ``uv`` (N, 2) as ``(half-planes (k, 3): n·p + c <= 0 inside, |n| = 1; area)``, or
+    None when it is degenerate (no area).
+
+    OpenCV picks the hull's vertices (2 µs for a prism's 8 corners; Qhull took 70 µs, most of a candidate's
+    score); the edges and the area are computed from the vertices in float64.
+    """
+    idx = _cv2().convexHull(uv.astype(np.float32), returnPoints=False)
+    if idx is None or len(idx) < 3:
+        return None
+    p = uv[idx.ravel()]
+    q = np.roll(p, -1, axis=0)
+    e = q - p
+    area2 = float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]))  # twice the signed area (shoelace)
+    if abs(area2) < 1e-9:
+        return None
+    n = np.column_stack([e[:, 1], -e[:, 0]]) * (1.0 if area2 > 0 else -1.0)  # outward for either orientation
+    length = np.hypot(n[:, 0], n[:, 1])
+    keep = length > 1e-12  # repeated vertices make no edge
+    n = n[keep] / length[keep, None]
+    return np.column_stack([n, -np.sum(n * p[keep], axis=1)]), 0.5 * abs(area2)
+
+
 class _Scorer:
     """Silhouette IoU of candidate prisms against a prepared mask (convex hull of the projected corners).
 
@@ -324,13 +347,12 @@ class _Scorer:
         if np.any(z <= 1e-3):
             return 0.0
         uv = np.column_stack([self.K.fx * corners[:, 0] / z + self.K.cx, self.K.fy * corners[:, 1] / z + self.K.cy])
-        try:
-            h = ConvexHull(uv)
-        except QhullError:
+        hull = _hull(uv)
+        if hull is None:
             return 0.0
-        eq = h.equations
+        eq, area_px = hull
         inter = min(self.n_core + float(self.inside.count(eq) * self.stride), float(self.n_in))
-        area = float(h.volume) - float(self.blocked.count(eq) * self.stride)  # the polygon's area in pixels
+        area = area_px - float(self.blocked.count(eq) * self.stride)  # the polygon's area in pixels
         union = self.n_in + max(area - inter, 0.0)
         return inter / union if union > 0 else 0.0
 
