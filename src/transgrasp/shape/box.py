@@ -479,6 +479,14 @@ def fit_standing_box(
     sil = prepare_silhouette(mask, intrinsics, plane, depth_m, occluders, cfg)
     if isinstance(sil, NoModel):
         return sil
+    return _fit_box(sil, intrinsics, depth_m, cfg, target_iou)
+
+
+def _fit_box(
+    sil: Silhouette, intrinsics: CameraIntrinsics, depth_m: np.ndarray | None, cfg: ShapeConfig,
+    target_iou: float | None,
+) -> BoxModel | NoModel:
+    """:func:`fit_standing_box` on a prepared mask (whose ``notes`` it appends to)."""
     up, cam_h, E = sil.up, sil.cam_h, sil.E
     xy = _bottom_points(sil, intrinsics)
     if len(xy) < 6:

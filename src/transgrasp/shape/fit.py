@@ -175,7 +175,10 @@ class _Crossings:
         """(R, K) squared horizontal distance of each crossing from the axis at plane point ``f``."""
         a = self.xa - np.float32(f[0])
         b = self.xb - np.float32(f[1])
-        return a * a + b * b
+        a *= a  # in place: the same float32 operations as a * a + b * b, two temporaries fewer
+        b *= b
+        a += b
+        return a
 
     def dist(self, f: np.ndarray) -> np.ndarray:
         """(R, K) horizontal distance of each crossing from the axis at plane point ``f``."""
@@ -214,10 +217,13 @@ def bridge_dips(r: np.ndarray, n: int, comparable: float = 0.5) -> np.ndarray:
     r = np.asarray(r, dtype=np.float64)
     if n < 1 or len(r) < 3:
         return r
-    below, above = np.zeros_like(r), np.zeros_like(r)
-    for k in range(1, min(n, len(r) - 1) + 1):
-        below[k:] = np.maximum(below[k:], r[:-k])
-        above[:-k] = np.maximum(above[:-k], r[k:])
+    n = min(n, len(r) - 1)
+    # windowed maxima over a zero-padded copy: pad[i : i + n] holds r[i - n : i], pad[i + n + 1 : i + 2n + 1]
+    # holds r[i + 1 : i + n + 1] (the zeros stand for samples past either end, as the running maxima start at 0)
+    pad = np.concatenate([np.zeros(n), r, np.zeros(n)])
+    win = np.lib.stride_tricks.sliding_window_view(pad, n).max(axis=1)
+    below = np.maximum(win[: len(r)], 0.0)
+    above = np.maximum(win[n + 1 : n + 1 + len(r)], 0.0)
     lo, hi = np.minimum(below, above), np.maximum(below, above)
     return np.where(lo >= comparable * hi, np.maximum(r, lo), r)
 
@@ -351,6 +357,13 @@ def fit_standing_revolution(
     sil = prepare_silhouette(mask, intrinsics, plane, depth_m, occluders, cfg)
     if isinstance(sil, NoModel):
         return sil
+    return _fit_standing(sil, intrinsics, depth_m, cfg)
+
+
+def _fit_standing(
+    sil: Silhouette, intrinsics: CameraIntrinsics, depth_m: np.ndarray | None, cfg: ShapeConfig
+) -> RevolutionModel | NoModel:
+    """:func:`fit_standing_revolution` on a prepared mask (whose ``notes`` it appends to)."""
     inside, blocked = sil.inside, sil.blocked
     ring_uv, in_uv, out_uv, up, cam_h, E, notes = (sil.ring_uv, sil.in_uv, sil.out_uv, sil.up, sil.cam_h, sil.E,
                                                     sil.notes)
@@ -596,16 +609,20 @@ def fit_object_model(
     ``good_iou`` and ``box_min_iou``, and by ``box_iou_margin`` better than the solid of revolution (or there is
     none)."""
     cfg = cfg or ShapeConfig()
-    best = _fit_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
+    # the mask is prepared once for every model tried (each gets its own copy of the notes)
+    sil = prepare_silhouette(mask, intrinsics, plane, depth_m, occluders, cfg)
+    if isinstance(sil, NoModel):
+        return sil if not cfg.try_lying else NoModel(f"standing: {sil.reason}; lying: {sil.reason}", sil.code)
+    best = _fit_revolution(sil, intrinsics, depth_m, cfg)
     if cfg.fallback == "off" or (isinstance(best, RevolutionModel) and best.iou >= cfg.box_below_iou):
         return best
     if isinstance(best, NoModel) and best.code in ("too_small", "no_plane"):
         return best  # nothing a box would change
-    from transgrasp.shape.box import fit_standing_box
+    from transgrasp.shape.box import _fit_box
 
     target = max(cfg.good_iou, cfg.box_min_iou,
                  best.iou + cfg.box_iou_margin if isinstance(best, RevolutionModel) else 0.0)
-    box = fit_standing_box(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg, target_iou=target)
+    box = _fit_box(_fresh(sil), intrinsics, depth_m, cfg, target)
     if isinstance(box, NoModel) or box.iou < max(cfg.good_iou, cfg.box_min_iou):
         return best
     if isinstance(best, RevolutionModel) and box.iou < best.iou + cfg.box_iou_margin:
@@ -613,24 +630,23 @@ def fit_object_model(
     return box
 
 
+def _fresh(sil: Silhouette) -> Silhouette:
+    """``sil`` with its own copy of the notes (the fits append to them)."""
+    return replace(sil, notes=list(sil.notes))
+
+
 def _fit_revolution(
-    mask: np.ndarray,
-    intrinsics: CameraIntrinsics,
-    plane: PlaneLike,
-    *,
-    depth_m: np.ndarray | None,
-    occluders: np.ndarray | None,
-    cfg: ShapeConfig,
+    sil: Silhouette, intrinsics: CameraIntrinsics, depth_m: np.ndarray | None, cfg: ShapeConfig
 ) -> RevolutionModel | NoModel:
     """The better of the standing and the lying solid of revolution (see :func:`fit_object_model`)."""
-    from transgrasp.shape.lying import fit_lying_revolution
+    from transgrasp.shape.lying import _fit_lying
 
-    standing = fit_standing_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
+    standing = _fit_standing(_fresh(sil), intrinsics, depth_m, cfg)
     if not cfg.try_lying or (
         isinstance(standing, RevolutionModel) and standing.iou >= cfg.good_iou + cfg.lying_iou_margin
     ):
         return standing  # a lying model would need an IoU beyond what is left: not worth fitting
-    lying = fit_lying_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
+    lying = _fit_lying(_fresh(sil), intrinsics, depth_m, cfg)
     if isinstance(lying, NoModel):
         if isinstance(standing, NoModel):
             return NoModel(f"standing: {standing.reason}; lying: {lying.reason}", standing.code)

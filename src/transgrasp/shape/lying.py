@@ -17,7 +17,14 @@ from dataclasses import replace
 import numpy as np
 
 from transgrasp.core.camera import CameraIntrinsics
-from transgrasp.shape.fit import PlaneLike, ShapeConfig, _sample_rows, prepare_silhouette, scale_from_returns
+from transgrasp.shape.fit import (
+    PlaneLike,
+    ShapeConfig,
+    Silhouette,
+    _sample_rows,
+    prepare_silhouette,
+    scale_from_returns,
+)
 from transgrasp.shape.model import NoModel, Quality, RevolutionModel
 
 __all__ = ["fit_lying_revolution"]
@@ -59,6 +66,13 @@ def fit_lying_revolution(
     sil = prepare_silhouette(mask, intrinsics, plane, depth_m, occluders, cfg)
     if isinstance(sil, NoModel):
         return sil
+    return _fit_lying(sil, intrinsics, depth_m, cfg)
+
+
+def _fit_lying(
+    sil: Silhouette, intrinsics: CameraIntrinsics, depth_m: np.ndarray | None, cfg: ShapeConfig
+) -> RevolutionModel | NoModel:
+    """:func:`fit_lying_revolution` on a prepared mask (whose ``notes`` it appends to)."""
     up, cam_h, E = sil.up, sil.cam_h, sil.E
     ring = _rays(sil.ring_uv, intrinsics)
     si = _sample_rows(len(sil.in_uv), cfg.coverage_samples // 2, 1)
