@@ -70,3 +70,21 @@ def test_object_model_reasons_when_the_mask_cannot_be_prepared() -> None:
     assert res.reason.startswith("standing: the mask has 25 pixels") and "; lying: the mask has 25 pixels" in res.reason
     alone = fit_object_model(tiny, K, plane, cfg=ShapeConfig(try_lying=False))
     assert isinstance(alone, NoModel) and alone.reason == fit_standing_revolution(tiny, K, plane).reason
+
+
+def test_scale_from_returns_hands_on_the_cast_of_the_model_it_returns() -> None:
+    from transgrasp.shape.fit import prepare_silhouette, scale_from_returns
+
+    up, plane, centre = bench_view(40.0, 0.40)
+    true = standing(up, centre, [0.0, 0.06, 0.1], [0.03, 0.03, 0.02])
+    depth = true.render(K)[0]
+    # the model fitted 3% too near: the returns (the true surface) scale it back
+    near = true.scaled_about_camera(0.97)
+    sil = prepare_silhouette(depth > 0, K, plane, depth, None, ShapeConfig())
+    model, n_agree, _, returns = scale_from_returns(near, sil, depth, K, ShapeConfig(agree_m=0.02))
+    assert n_agree > 1000 and model.scale == pytest.approx(1.0, abs=1e-3)  # 0.97 x the 1 / 0.97 applied
+    np.testing.assert_allclose(model.foot, true.foot, atol=1e-3)
+    assert returns is not None and returns[2] is not None
+    for got, fresh in zip(returns[2], model.segment_hits(returns[1]), strict=True):
+        np.testing.assert_allclose(got, fresh, rtol=1e-12)
+        assert np.array_equal(np.isfinite(got), np.isfinite(fresh))

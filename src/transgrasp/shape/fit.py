@@ -504,7 +504,7 @@ def _fit_standing(
     # ---- the scale along the line of sight from the returns that agree with the model, then the top
     model, n_agree, residual, returns = scale_from_returns(model, sil, depth_m, intrinsics, cfg)
     if returns is not None:
-        model, top_note = _choose_top(model, returns[0], returns[1], cfg)
+        model, top_note = _choose_top(model, returns[0], returns[1], cfg, returns[2])
         if top_note:
             notes.append(top_note)
     quality: Quality = "good" if iou >= cfg.good_iou else ("fair" if iou >= cfg.fair_iou else "poor")
@@ -515,13 +515,19 @@ def _fit_standing(
     return model
 
 
+_Returns = tuple[np.ndarray, np.ndarray, "tuple[np.ndarray, ...] | None"]
+
+
 def scale_from_returns(
     model: _M, sil: Silhouette, depth_m: np.ndarray | None, K: CameraIntrinsics, cfg: ShapeConfig
-) -> tuple[_M, int, float, tuple[np.ndarray, np.ndarray] | None]:
+) -> tuple[_M, int, float, _Returns | None]:
     """Scale ``model`` about the camera by the front of the depth returns that agree with it.
 
-    Returns ``(model, n_agree, residual_m, (raw (N,), rays (N, 3)) or None)``: the sampled returns for later
-    hypothesis tests. One step, not iterated: the window around a moved model again holds returns in front
+    Returns ``(model, n_agree, residual_m, (raw (N,), rays (N, 3), hits) or None)``: the sampled returns for
+    later hypothesis tests, and for a solid of revolution the returned model's
+    :meth:`~transgrasp.shape.model.RevolutionModel.segment_hits` on their rays (else None): the cast that fixed
+    the scale, scaled with the model, so the top hypotheses need no second one (a cast of 2000 rays is 4-18 ms,
+    a tenth of a fit). One step, not iterated: the window around a moved model again holds returns in front
     of it, so iterating walks the model toward the camera.
     """
     if not cfg.use_depth or depth_m is None:
@@ -534,7 +540,13 @@ def scale_from_returns(
         return model, 0, float("nan"), None
     raw = d[vv, uu].astype(np.float64)
     rays = np.column_stack([(uu + sil.x0 - K.cx) / K.fx, (vv + sil.y0 - K.cy) / K.fy, np.ones(len(uu))])
-    t_model, _ = model.intersect(rays)
+    if isinstance(model, RevolutionModel):  # the pieces' hits, kept for the top hypotheses (_choose_top)
+        seg_t, t_bottom, t_top = model.segment_hits(rays)
+        hits: tuple[np.ndarray, ...] | None = (seg_t, t_bottom, t_top)
+        t_model = np.minimum(np.minimum(seg_t.min(axis=1), t_bottom), np.inf if model.open_top else t_top)
+    else:
+        hits = None
+        t_model, _ = model.intersect(rays)
     ok = np.isfinite(t_model)
     agree = ok & (np.abs(raw - np.where(ok, t_model, 0)) <= cfg.agree_m)
     n_agree = int(agree.sum())
@@ -550,11 +562,14 @@ def scale_from_returns(
         residual = float(np.median(np.abs(raw[agree] - t_s[agree]))) if agree.any() else float("nan")
         if scale != 1.0:
             model = model.scaled_about_camera(scale)  # type: ignore[assignment]
-    return model, n_agree, residual, (raw, rays)
+            # scaling about the camera scales every hit along its ray (to rounding: 1e-16 relative)
+            hits = None if hits is None else tuple(scale * t for t in hits)
+    return model, n_agree, residual, (raw, rays, hits)
 
 
 def _choose_top(
-    model: RevolutionModel, raw: np.ndarray, rays: np.ndarray, cfg: ShapeConfig
+    model: RevolutionModel, raw: np.ndarray, rays: np.ndarray, cfg: ShapeConfig,
+    hits: tuple[np.ndarray, ...] | None = None,
 ) -> tuple[RevolutionModel, str | None]:
     """Closed hull or open vessel: which top the depth returns support.
 
@@ -574,7 +589,8 @@ def _choose_top(
         return model, None  # no descent to explain (a straight cut-off top)
     k0 = int(high[-1])
 
-    seg_t, t_bottom, t_top = model.segment_hits(rays)  # one ray cast for every hypothesis
+    # one ray cast for every hypothesis (the one that fixed the scale, when given)
+    seg_t, t_bottom, t_top = model.segment_hits(rays) if hits is None else hits
 
     def n_agree(t: np.ndarray) -> int:
         return int((np.isfinite(t) & (np.abs(raw - np.where(np.isfinite(t), t, 0)) <= cfg.agree_m)).sum())
