@@ -70,6 +70,12 @@ class ShapeConfig:
     lying_iou_margin: float = 0.05
     """A lying model wins only with a silhouette IoU higher than the standing one's by this (vessels on a bench
     mostly stand)."""
+    lying_sight_deg: float = 5.0
+    """A lying model whose axis points within this of the line of sight (seen end-on, from the camera's side) is
+    not taken: its silhouette is one a standing vessel makes too (one view cannot tell them apart), and vessels on a
+    bench mostly stand. Measured on synthetic clutter (heldout_c, true masks): 10 of the 15 upright vessels the fit
+    took for lying ones were lying along the line of sight (0-3°), their model depth 86-240 mm behind the glass;
+    the 12 truly lying vessels it fitted lying lay 8-71° off it. 0: off."""
     height_step_m: float = 0.002
     """Spacing of the profile samples along the axis."""
     max_height_m: float = 0.45
@@ -646,6 +652,17 @@ def fit_object_model(
     return box
 
 
+def _sight_angle_deg(model: RevolutionModel, up: np.ndarray) -> float:
+    """Angle (degrees, 0-90) between a lying model's axis and the line of sight to its centre, both along the bench
+    (the camera is at the origin of the camera frame)."""
+    sight = model.centre - (model.centre @ up) * up
+    axis = model.axis - (model.axis @ up) * up
+    n = float(np.linalg.norm(sight) * np.linalg.norm(axis))
+    if n < 1e-12:  # seen from straight above, or an upright axis: no sight line along the bench to point along
+        return 90.0
+    return float(np.degrees(np.arccos(min(abs(float(sight @ axis)) / n, 1.0))))
+
+
 def _fresh(sil: Silhouette) -> Silhouette:
     """``sil`` with its own copy of the notes (the fits append to them)."""
     return replace(sil, notes=list(sil.notes))
@@ -663,6 +680,9 @@ def _fit_revolution(
     ):
         return standing  # a lying model would need an IoU beyond what is left: not worth fitting
     lying = _fit_lying(_fresh(sil), intrinsics, depth_m, cfg)
+    if isinstance(lying, RevolutionModel) and _sight_angle_deg(lying, sil.up) < cfg.lying_sight_deg:
+        lying = NoModel(f"the lying solid's axis points along the line of sight (within {cfg.lying_sight_deg:g}°): "
+                        "one view cannot tell it from a standing vessel", "ambiguous_pose")
     if isinstance(lying, NoModel):
         if isinstance(standing, NoModel):
             return NoModel(f"standing: {standing.reason}; lying: {lying.reason}", standing.code)
