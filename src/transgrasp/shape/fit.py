@@ -175,7 +175,12 @@ class _Crossings:
         self.xb = t * ed[:, 1:]
         self.xa[~down] = 1e3
         self.xb[~down] = 1e3
-        self.t = np.where(down[:, None], t, np.inf)
+        self._t, self._down = t, down
+
+    @property
+    def t(self) -> np.ndarray:
+        """(R, K) depth of each crossing along its ray (inf where the ray never comes down to that height)."""
+        return np.where(self._down[:, None], self._t, np.inf)
 
     def dist2(self, f: np.ndarray) -> np.ndarray:
         """(R, K) squared horizontal distance of each crossing from the axis at plane point ``f``."""
@@ -227,7 +232,7 @@ def bridge_dips(r: np.ndarray, n: int, comparable: float = 0.5) -> np.ndarray:
     # windowed maxima over a zero-padded copy: pad[i : i + n] holds r[i - n : i], pad[i + n + 1 : i + 2n + 1]
     # holds r[i + 1 : i + n + 1] (the zeros stand for samples past either end, as the running maxima start at 0)
     pad = np.concatenate([np.zeros(n), r, np.zeros(n)])
-    win = np.lib.stride_tricks.sliding_window_view(pad, n).max(axis=1)
+    win = ndimage.maximum_filter1d(pad, n, origin=-(n // 2))  # win[j] = max(pad[j : j + n])
     below = np.maximum(win[: len(r)], 0.0)
     above = np.maximum(win[n + 1 : n + 1 + len(r)], 0.0)
     lo, hi = np.minimum(below, above), np.maximum(below, above)
