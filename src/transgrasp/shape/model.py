@@ -382,6 +382,32 @@ class RevolutionModel(ObjectModel):
         d1, d2 = -float(E[0] @ self.foot), -float(E[1] @ self.foot)
         return alpha, beta, g1, g2, d1, d2, E
 
+    def _segment_band(
+        self, alpha: np.ndarray, beta: float, g1: np.ndarray, g2: np.ndarray, d1: float, d2: float
+    ) -> tuple[np.ndarray, int]:
+        """``(k0 (N,), W)``: the frusta ``k0 .. k0 + W - 1`` hold every one a ray can meet — those over the heights
+        where it passes within the largest radius (plus 10 µm) of the axis; all of them where it runs along it."""
+        n_seg = len(self.heights_m) - 1
+        r_max = float(self.radii_m.max()) + 1e-5
+        a = g1**2 + g2**2  # distance² from the axis along the ray: a t² + b t + c
+        b = 2 * (g1 * d1 + g2 * d2)
+        c = d1**2 + d2**2 - r_max**2
+        with np.errstate(invalid="ignore", divide="ignore"):
+            disc = b * b - 4 * a * c
+            sq = np.sqrt(np.maximum(disc, 0.0))
+            t1, t2 = (-b - sq) / (2 * a), (-b + sq) / (2 * a)
+            ha, hb = alpha * t1 + beta, alpha * t2 + beta
+        lo = np.minimum(ha, hb) - 1e-5
+        hi = np.maximum(ha, hb) + 1e-5
+        along = ~(a > 1e-12) | ~np.isfinite(lo) | ~np.isfinite(hi)  # a ray (nearly) along the axis: every frustum
+        first = np.clip(np.searchsorted(self.heights_m, lo, side="right") - 1, 0, n_seg - 1)
+        last = np.clip(np.searchsorted(self.heights_m, hi, side="left") - 1, 0, n_seg - 1)
+        first = np.where(along, 0, first)
+        last = np.where(along, n_seg - 1, np.maximum(last, first))
+        miss = (disc < 0) & ~along  # never within the largest radius: its band is empty (kept one wide)
+        last = np.where(miss, first, last)
+        return first, int((last - first).max()) + 1 if len(first) else 1
+
     def segment_hits(self, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Where rays ``t · rays[i]`` (z = 1) first meet each frustum and each end disk.
 
@@ -390,13 +416,19 @@ class RevolutionModel(ObjectModel):
         rays = np.asarray(rays, dtype=np.float64).reshape(-1, 3)
         alpha, beta, g1, g2, d1, d2, _ = self._ray_coeffs(rays)
         h, r = self.heights_m, self.radii_m
-        s = np.diff(r) / np.diff(h)  # (K-1,) slope of each frustum
-        A = alpha[:, None] * s[None, :]  # r(h(t)) = A t + B
-        B = r[None, :-1] + s[None, :] * (beta - h[None, :-1])
+        n_seg = len(h) - 1
+        # each ray meets the wall only where it passes within the largest radius of the axis: a band of heights, so
+        # of frusta (k0 .. k0 + W - 1 per ray); the quadratic is solved there alone, with the same arithmetic
+        k0, width = self._segment_band(alpha, beta, g1, g2, d1, d2)
+        kk = np.minimum(k0[:, None] + np.arange(width)[None, :], n_seg - 1)  # (N, W) frustum of each column
+        h_lo, h_hi, r_lo = h[:-1][kk], h[1:][kk], r[:-1][kk]
+        s = (np.diff(r) / np.diff(h))[kk]  # slope of each frustum
+        A = alpha[:, None] * s  # r(h(t)) = A t + B
+        B = r_lo + s * (beta - h_lo)
         c2 = (g1**2 + g2**2)[:, None] - A**2
         c1 = 2 * ((g1 * d1 + g2 * d2)[:, None] - A * B)
         c0 = (d1**2 + d2**2) - B**2
-        seg = np.full(c2.shape, np.inf)
+        band = np.full(c2.shape, np.inf)
         with np.errstate(invalid="ignore", divide="ignore"):
             disc = c1**2 - 4 * c2 * c0
             sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
@@ -404,8 +436,11 @@ class RevolutionModel(ObjectModel):
             for sign in (1.0, -1.0):  # the far root first, so the near one overwrites it where both are valid
                 t = np.where(lin, -c0 / c1, (-c1 + sign * sq) / (2 * c2))
                 hh = alpha[:, None] * t + beta
-                ok = (t > 0) & (hh >= h[None, :-1] - 1e-9) & (hh <= h[None, 1:] + 1e-9) & (A * t + B >= -1e-9)
-                seg = np.where(ok & (t < seg), t, seg)
+                ok = (t > 0) & (hh >= h_lo - 1e-9) & (hh <= h_hi + 1e-9) & (A * t + B >= -1e-9)
+                band = np.where(ok & (t < band), t, band)
+            seg = np.full((len(rays), n_seg), np.inf)
+            real = k0[:, None] + np.arange(width)[None, :] < n_seg  # columns past the last frustum are padding
+            seg[np.nonzero(real)[0], kk[real]] = band[real]
             caps = []
             for hk, rk in ((h[0], r[0]), (h[-1], r[-1])):
                 t = (hk - beta) / alpha
