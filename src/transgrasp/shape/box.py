@@ -272,15 +272,11 @@ class _GridCount:
         if not self.n:
             return 0
         a, b, c = eq[:, 0], eq[:, 1], eq[:, 2]
-        rhs = -(np.outer(self.rows, b) + c)  # (rows, edges): a·u <= rhs
-        lo = np.full(len(self.rows), float(self.u0))
-        hi = np.full(len(self.rows), float(self.u1))
+        rhs = -(self.rows[:, None] * b + c)  # (rows, edges): a·u <= rhs
+        pos, neg = a > 0, a < 0
         with np.errstate(divide="ignore", invalid="ignore"):
-            pos, neg = a > 0, a < 0
-            if pos.any():
-                hi = np.minimum(hi, (rhs[:, pos] / a[pos]).min(axis=1))
-            if neg.any():
-                lo = np.maximum(lo, (rhs[:, neg] / a[neg]).max(axis=1))
+            hi = np.minimum((rhs[:, pos] / a[pos]).min(axis=1), self.u1) if pos.any() else np.full(len(rhs), self.u1)
+            lo = np.maximum((rhs[:, neg] / a[neg]).max(axis=1), self.u0) if neg.any() else np.full(len(rhs), self.u0)
         flat = ~(pos | neg)
         ok = hi >= lo
         if flat.any():
@@ -304,17 +300,24 @@ def _hull(uv: np.ndarray) -> tuple[np.ndarray, float] | None:
     idx = _cv2().convexHull(uv.astype(np.float32), returnPoints=False)
     if idx is None or len(idx) < 3:
         return None
-    p = uv[idx.ravel()]
-    q = np.roll(p, -1, axis=0)
-    e = q - p
-    area2 = float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]))  # twice the signed area (shoelace)
+    i = idx[:, 0]
+    px, py = uv[i, 0], uv[i, 1]
+    nxt = np.append(np.arange(1, len(i)), 0)
+    qx, qy = px[nxt], py[nxt]  # each vertex's successor
+    area2 = float(np.dot(px, qy) - np.dot(qx, py))  # twice the signed area (shoelace)
     if abs(area2) < 1e-9:
         return None
-    n = np.column_stack([e[:, 1], -e[:, 0]]) * (1.0 if area2 > 0 else -1.0)  # outward for either orientation
-    length = np.hypot(n[:, 0], n[:, 1])
+    sign = 1.0 if area2 > 0 else -1.0  # outward normals for either orientation
+    nx, ny = sign * (qy - py), sign * (px - qx)
+    length = np.hypot(nx, ny)
     keep = length > 1e-12  # repeated vertices make no edge
-    n = n[keep] / length[keep, None]
-    return np.column_stack([n, -np.sum(n * p[keep], axis=1)]), 0.5 * abs(area2)
+    if not keep.all():
+        nx, ny, px, py, length = nx[keep], ny[keep], px[keep], py[keep], length[keep]
+    eq = np.empty((len(nx), 3))
+    eq[:, 0] = nx / length
+    eq[:, 1] = ny / length
+    eq[:, 2] = -(eq[:, 0] * px + eq[:, 1] * py)
+    return eq, 0.5 * abs(area2)
 
 
 class _Scorer:
@@ -352,7 +355,7 @@ class _Scorer:
             return 0.0
         eq, area_px = hull
         inter = min(self.n_core + float(self.inside.count(eq) * self.stride), float(self.n_in))
-        area = area_px - float(self.blocked.count(eq) * self.stride)  # the polygon's area in pixels
+        area = area_px - (float(self.blocked.count(eq) * self.stride) if self.blocked.n else 0.0)  # in pixels
         union = self.n_in + max(area - inter, 0.0)
         return inter / union if union > 0 else 0.0
 
