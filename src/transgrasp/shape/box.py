@@ -250,7 +250,8 @@ class _GridCount:
 
     A convex polygon meets each pixel row in one interval, whose ends follow from its edges' half-planes; the
     points in it are the difference of two entries of the row's cumulative count. The same count as testing every
-    point against every edge (what this replaced: 0.3-1 ms per candidate on a 1280x720 mask, 20-40 µs now),
+    point against every edge (what this replaced: 0.3-1 ms per candidate on a 1280x720 mask; 60-90 µs now, on a
+    loaded machine),
     except for points within float rounding (~1e-6 px) of an edge.
     """
 
