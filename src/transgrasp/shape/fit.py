@@ -70,6 +70,12 @@ class ShapeConfig:
     lying_iou_margin: float = 0.05
     """A lying model wins only with a silhouette IoU higher than the standing one's by this (vessels on a bench
     mostly stand)."""
+    lying_sight_deg: float = 5.0
+    """A lying model whose axis points within this of the line of sight (seen end-on, from the camera's side) is
+    not taken: its silhouette is one a standing vessel makes too (one view cannot tell them apart), and vessels on a
+    bench mostly stand. Measured on synthetic clutter (heldout_c, true masks): 10 of the 15 upright vessels the fit
+    took for lying ones were lying along the line of sight (0-3°), their model depth 86-240 mm behind the glass;
+    the 12 truly lying vessels it fitted lying lay 8-71° off it. 0: off."""
     height_step_m: float = 0.002
     """Spacing of the profile samples along the axis."""
     max_height_m: float = 0.45
@@ -169,13 +175,21 @@ class _Crossings:
         self.xb = t * ed[:, 1:]
         self.xa[~down] = 1e3
         self.xb[~down] = 1e3
-        self.t = np.where(down[:, None], t, np.inf)
+        self._t, self._down = t, down
+
+    @property
+    def t(self) -> np.ndarray:
+        """(R, K) depth of each crossing along its ray (inf where the ray never comes down to that height)."""
+        return np.where(self._down[:, None], self._t, np.inf)
 
     def dist2(self, f: np.ndarray) -> np.ndarray:
         """(R, K) squared horizontal distance of each crossing from the axis at plane point ``f``."""
         a = self.xa - np.float32(f[0])
         b = self.xb - np.float32(f[1])
-        return a * a + b * b
+        a *= a  # in place: the same float32 operations as a * a + b * b, two temporaries fewer
+        b *= b
+        a += b
+        return a
 
     def dist(self, f: np.ndarray) -> np.ndarray:
         """(R, K) horizontal distance of each crossing from the axis at plane point ``f``."""
@@ -214,10 +228,13 @@ def bridge_dips(r: np.ndarray, n: int, comparable: float = 0.5) -> np.ndarray:
     r = np.asarray(r, dtype=np.float64)
     if n < 1 or len(r) < 3:
         return r
-    below, above = np.zeros_like(r), np.zeros_like(r)
-    for k in range(1, min(n, len(r) - 1) + 1):
-        below[k:] = np.maximum(below[k:], r[:-k])
-        above[:-k] = np.maximum(above[:-k], r[k:])
+    n = min(n, len(r) - 1)
+    # windowed maxima over a zero-padded copy: pad[i : i + n] holds r[i - n : i], pad[i + n + 1 : i + 2n + 1]
+    # holds r[i + 1 : i + n + 1] (the zeros stand for samples past either end, as the running maxima start at 0)
+    pad = np.concatenate([np.zeros(n), r, np.zeros(n)])
+    win = ndimage.maximum_filter1d(pad, n, origin=-(n // 2))  # win[j] = max(pad[j : j + n])
+    below = np.maximum(win[: len(r)], 0.0)
+    above = np.maximum(win[n + 1 : n + 1 + len(r)], 0.0)
     lo, hi = np.minimum(below, above), np.maximum(below, above)
     return np.where(lo >= comparable * hi, np.maximum(r, lo), r)
 
@@ -351,6 +368,13 @@ def fit_standing_revolution(
     sil = prepare_silhouette(mask, intrinsics, plane, depth_m, occluders, cfg)
     if isinstance(sil, NoModel):
         return sil
+    return _fit_standing(sil, intrinsics, depth_m, cfg)
+
+
+def _fit_standing(
+    sil: Silhouette, intrinsics: CameraIntrinsics, depth_m: np.ndarray | None, cfg: ShapeConfig
+) -> RevolutionModel | NoModel:
+    """:func:`fit_standing_revolution` on a prepared mask (whose ``notes`` it appends to)."""
     inside, blocked = sil.inside, sil.blocked
     ring_uv, in_uv, out_uv, up, cam_h, E, notes = (sil.ring_uv, sil.in_uv, sil.out_uv, sil.up, sil.cam_h, sil.E,
                                                     sil.notes)
@@ -491,7 +515,7 @@ def fit_standing_revolution(
     # ---- the scale along the line of sight from the returns that agree with the model, then the top
     model, n_agree, residual, returns = scale_from_returns(model, sil, depth_m, intrinsics, cfg)
     if returns is not None:
-        model, top_note = _choose_top(model, returns[0], returns[1], cfg)
+        model, top_note = _choose_top(model, returns[0], returns[1], cfg, returns[2])
         if top_note:
             notes.append(top_note)
     quality: Quality = "good" if iou >= cfg.good_iou else ("fair" if iou >= cfg.fair_iou else "poor")
@@ -502,13 +526,19 @@ def fit_standing_revolution(
     return model
 
 
+_Returns = tuple[np.ndarray, np.ndarray, "tuple[np.ndarray, ...] | None"]
+
+
 def scale_from_returns(
     model: _M, sil: Silhouette, depth_m: np.ndarray | None, K: CameraIntrinsics, cfg: ShapeConfig
-) -> tuple[_M, int, float, tuple[np.ndarray, np.ndarray] | None]:
+) -> tuple[_M, int, float, _Returns | None]:
     """Scale ``model`` about the camera by the front of the depth returns that agree with it.
 
-    Returns ``(model, n_agree, residual_m, (raw (N,), rays (N, 3)) or None)``: the sampled returns for later
-    hypothesis tests. One step, not iterated: the window around a moved model again holds returns in front
+    Returns ``(model, n_agree, residual_m, (raw (N,), rays (N, 3), hits) or None)``: the sampled returns for
+    later hypothesis tests, and for a solid of revolution the returned model's
+    :meth:`~transgrasp.shape.model.RevolutionModel.segment_hits` on their rays (else None): the cast that fixed
+    the scale, scaled with the model, so the top hypotheses need no second one (a cast of 2000 rays is 4-18 ms,
+    a tenth of a fit). One step, not iterated: the window around a moved model again holds returns in front
     of it, so iterating walks the model toward the camera.
     """
     if not cfg.use_depth or depth_m is None:
@@ -521,7 +551,13 @@ def scale_from_returns(
         return model, 0, float("nan"), None
     raw = d[vv, uu].astype(np.float64)
     rays = np.column_stack([(uu + sil.x0 - K.cx) / K.fx, (vv + sil.y0 - K.cy) / K.fy, np.ones(len(uu))])
-    t_model, _ = model.intersect(rays)
+    if isinstance(model, RevolutionModel):  # the pieces' hits, kept for the top hypotheses (_choose_top)
+        seg_t, t_bottom, t_top = model.segment_hits(rays)
+        hits: tuple[np.ndarray, ...] | None = (seg_t, t_bottom, t_top)
+        t_model = np.minimum(np.minimum(seg_t.min(axis=1), t_bottom), np.inf if model.open_top else t_top)
+    else:
+        hits = None
+        t_model, _ = model.intersect(rays)
     ok = np.isfinite(t_model)
     agree = ok & (np.abs(raw - np.where(ok, t_model, 0)) <= cfg.agree_m)
     n_agree = int(agree.sum())
@@ -537,11 +573,14 @@ def scale_from_returns(
         residual = float(np.median(np.abs(raw[agree] - t_s[agree]))) if agree.any() else float("nan")
         if scale != 1.0:
             model = model.scaled_about_camera(scale)  # type: ignore[assignment]
-    return model, n_agree, residual, (raw, rays)
+            # scaling about the camera scales every hit along its ray (to rounding: 1e-16 relative)
+            hits = None if hits is None else tuple(scale * t for t in hits)
+    return model, n_agree, residual, (raw, rays, hits)
 
 
 def _choose_top(
-    model: RevolutionModel, raw: np.ndarray, rays: np.ndarray, cfg: ShapeConfig
+    model: RevolutionModel, raw: np.ndarray, rays: np.ndarray, cfg: ShapeConfig,
+    hits: tuple[np.ndarray, ...] | None = None,
 ) -> tuple[RevolutionModel, str | None]:
     """Closed hull or open vessel: which top the depth returns support.
 
@@ -561,7 +600,8 @@ def _choose_top(
         return model, None  # no descent to explain (a straight cut-off top)
     k0 = int(high[-1])
 
-    seg_t, t_bottom, t_top = model.segment_hits(rays)  # one ray cast for every hypothesis
+    # one ray cast for every hypothesis (the one that fixed the scale, when given)
+    seg_t, t_bottom, t_top = model.segment_hits(rays) if hits is None else hits
 
     def n_agree(t: np.ndarray) -> int:
         return int((np.isfinite(t) & (np.abs(raw - np.where(np.isfinite(t), t, 0)) <= cfg.agree_m)).sum())
@@ -596,16 +636,20 @@ def fit_object_model(
     ``good_iou`` and ``box_min_iou``, and by ``box_iou_margin`` better than the solid of revolution (or there is
     none)."""
     cfg = cfg or ShapeConfig()
-    best = _fit_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
+    # the mask is prepared once for every model tried (each gets its own copy of the notes)
+    sil = prepare_silhouette(mask, intrinsics, plane, depth_m, occluders, cfg)
+    if isinstance(sil, NoModel):
+        return sil if not cfg.try_lying else NoModel(f"standing: {sil.reason}; lying: {sil.reason}", sil.code)
+    best = _fit_revolution(sil, intrinsics, depth_m, cfg)
     if cfg.fallback == "off" or (isinstance(best, RevolutionModel) and best.iou >= cfg.box_below_iou):
         return best
     if isinstance(best, NoModel) and best.code in ("too_small", "no_plane"):
         return best  # nothing a box would change
-    from transgrasp.shape.box import fit_standing_box
+    from transgrasp.shape.box import _fit_box
 
     target = max(cfg.good_iou, cfg.box_min_iou,
                  best.iou + cfg.box_iou_margin if isinstance(best, RevolutionModel) else 0.0)
-    box = fit_standing_box(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg, target_iou=target)
+    box = _fit_box(_fresh(sil), intrinsics, depth_m, cfg, target)
     if isinstance(box, NoModel) or box.iou < max(cfg.good_iou, cfg.box_min_iou):
         return best
     if isinstance(best, RevolutionModel) and box.iou < best.iou + cfg.box_iou_margin:
@@ -613,24 +657,37 @@ def fit_object_model(
     return box
 
 
+def _sight_angle_deg(model: RevolutionModel, up: np.ndarray) -> float:
+    """Angle (degrees, 0-90) between a lying model's axis and the line of sight to its centre, both along the bench
+    (the camera is at the origin of the camera frame)."""
+    sight = model.centre - (model.centre @ up) * up
+    axis = model.axis - (model.axis @ up) * up
+    n = float(np.linalg.norm(sight) * np.linalg.norm(axis))
+    if n < 1e-12:  # seen from straight above, or an upright axis: no sight line along the bench to point along
+        return 90.0
+    return float(np.degrees(np.arccos(min(abs(float(sight @ axis)) / n, 1.0))))
+
+
+def _fresh(sil: Silhouette) -> Silhouette:
+    """``sil`` with its own copy of the notes (the fits append to them)."""
+    return replace(sil, notes=list(sil.notes))
+
+
 def _fit_revolution(
-    mask: np.ndarray,
-    intrinsics: CameraIntrinsics,
-    plane: PlaneLike,
-    *,
-    depth_m: np.ndarray | None,
-    occluders: np.ndarray | None,
-    cfg: ShapeConfig,
+    sil: Silhouette, intrinsics: CameraIntrinsics, depth_m: np.ndarray | None, cfg: ShapeConfig
 ) -> RevolutionModel | NoModel:
     """The better of the standing and the lying solid of revolution (see :func:`fit_object_model`)."""
-    from transgrasp.shape.lying import fit_lying_revolution
+    from transgrasp.shape.lying import _fit_lying
 
-    standing = fit_standing_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
+    standing = _fit_standing(_fresh(sil), intrinsics, depth_m, cfg)
     if not cfg.try_lying or (
         isinstance(standing, RevolutionModel) and standing.iou >= cfg.good_iou + cfg.lying_iou_margin
     ):
         return standing  # a lying model would need an IoU beyond what is left: not worth fitting
-    lying = fit_lying_revolution(mask, intrinsics, plane, depth_m=depth_m, occluders=occluders, cfg=cfg)
+    lying = _fit_lying(_fresh(sil), intrinsics, depth_m, cfg)
+    if isinstance(lying, RevolutionModel) and _sight_angle_deg(lying, sil.up) < cfg.lying_sight_deg:
+        lying = NoModel(f"the lying solid's axis points along the line of sight (within {cfg.lying_sight_deg:g}°): "
+                        "one view cannot tell it from a standing vessel", "ambiguous_pose")
     if isinstance(lying, NoModel):
         if isinstance(standing, NoModel):
             return NoModel(f"standing: {standing.reason}; lying: {lying.reason}", standing.code)
