@@ -185,7 +185,7 @@ def test_the_raw_strategy_picks_among_the_given_candidates_only() -> None:
     # a poor given candidate (raw 0.2, 25 mm off-centre): the swept ones outscore it on raw too
     given = side_grasp(CENTRE + 0.025 * UP, approach=(0.0, 0.0, 1.0), width_m=0.07, score=0.2)
     s = score_grasps(given, cloud, geo, RefineConfig(), scene_points=cloud.points, table=TABLE)
-    assert s.components["raw"][1:].max() > 0.2
+    assert np.nanmax(s.components["raw"][1:]) > 0.2  # the swept ones the ranking reached (NaN: not reached)
     assert pick_candidate(s, "raw") == (0, "")
     i, _ = pick_candidate(s, "refined")
     assert i is not None and i > 0 and s.components["swept"][i] == 1.0  # the centred sweep grasp wins on S_final

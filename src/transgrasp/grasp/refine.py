@@ -13,8 +13,13 @@ For an upright object (side grasps) the candidates handed in are joined by the s
 (``RefineConfig.side_sweep``, :func:`transgrasp.grasp.sampler.side_sweep_grasps`): side grasps across the
 object's axis at every height the centre-of-mass gate can pass, every approach direction and shallow tilts.
 They go through the same scores and gates (component ``swept`` = 1; :attr:`ScoredGrasps.given` marks the
-others, e.g. for a generator-only baseline). Scene points that no other point stands near are stray sensor
-returns and do not count as obstacles (``isolated_radius_m``).
+others, e.g. for a generator-only baseline). The sweep is lazy: its poses join stage A with their raw score
+bounded by 1; their pad contacts — which decide whether the sweep keeps a pose (both pads on the object,
+``min_points_between`` points between them) and give its raw score — are those stage B computes anyway, for the
+poses the ranking reaches. Poses found not kept leave the list, as :func:`side_sweep_grasps` would drop them;
+those never reached stay with raw NaN (``not_computed``). Exhaustive scoring (``top_k=None``) therefore lists
+exactly the candidates of the eager sweep, and the bound keeps the top-k exact. Scene points that no other point
+stands near are stray sensor returns and do not count as obstacles (``isolated_radius_m``).
 
 Speed (branch and bound, exact): stage A — the pose-only terms (S_raw, S_radial, S_angle,
 S_centroid) and gates (tilt, offset, width) — runs on all N candidates. Stage B — pad contacts,
@@ -41,7 +46,7 @@ from transgrasp.core.config import from_dict
 from transgrasp.core.errors import FrameMismatchError, InputError
 from transgrasp.core.grasp import Grasp, GraspGroup
 from transgrasp.geometry import ObjectGeometry, PointCloud, TablePlane
-from transgrasp.grasp.contacts import jaw_contacts, revolution_contact_cloud
+from transgrasp.grasp.contacts import JawContacts, jaw_contacts, revolution_contact_cloud
 from transgrasp.grasp.gripper import GripperConfig, gripper_collides
 from transgrasp.grasp.quality import (
     angle_score,
@@ -62,7 +67,8 @@ from transgrasp.grasp.sampler import (
     check_object_cloud,
     check_object_geometry,
     drop_isolated_points,
-    side_sweep_grasps,
+    side_sweep_poses,
+    side_sweep_raw,
     voxel_downsample,
 )
 
@@ -230,12 +236,14 @@ class ScoredGrasps:
 
     Attributes:
         grasps: the given candidates in input order, then those of the refiner's side sweep (``swept``
-            component 1; see ``RefineConfig.side_sweep``); their score column is still ``S_raw``.
+            component 1; see ``RefineConfig.side_sweep``); their score column is still ``S_raw`` (NaN for a swept
+            pose the ranking never reached: its contacts, hence its raw score, were not computed).
         components: name -> (N,) array: the six weighted terms (``COMPONENTS``), ``final``
             (S_final), ``swept`` (1 for the side sweep's candidates, 0 for the given ones), and diagnostics
             ``q1`` (unnormalised), ``tilt_deg``, ``axial_offset_m``,
             ``lateral_offset_m``, ``radial_dist_m``, ``theta_n_deg``, ``n_between``, ``upper_bound``.
-            ``q``/``q1``/``final`` are NaN where Q1 was not computed.
+            ``q``/``q1``/``final`` are NaN where Q1 was not computed; ``raw`` (and the contact terms) of a
+            swept pose where its contacts were not.
         failures: gate name -> (N,) bool.
         q1_reason: (N,) str from ``quality.Q1_REASONS`` or ``"not_computed"``.
         order: indices of passing candidates, best first (all with exact Q1).
@@ -404,11 +412,16 @@ def score_grasps(
         # only heights the centre-of-mass gate can pass: the rest would be proposed to be refused
         com_h = float((c_mass - centroid) @ axis) * (1.0 if axis @ up >= 0 else -1.0)
         lim = cfg.gates.max_centroid_offset_m
-        swept = side_sweep_grasps(pts, nrm, geometry, cfg.side_sweep, cfg.gripper, table=table, frame=cloud.frame,
-                                  object_id=int(ids[0]) if len(ids) and np.all(ids == ids[0]) else -1,
-                                  height_window_m=(com_h - lim, com_h + lim))
-        if len(swept):
-            raw_given = np.concatenate([raw_given, swept.scores])
+        # the sweep's poses only: which of them both pads hold and their raw score come from the pad contacts,
+        # computed in stage B for the poses the ranking reaches (side_sweep_grasps computes them for all)
+        R_s, c_s, w_s, d_s = side_sweep_poses(pts, geometry, cfg.side_sweep, cfg.gripper, table=table,
+                                              height_window_m=(com_h - lim, com_h + lim))
+        if len(R_s):
+            swept = GraspGroup.from_poses(
+                R_s, c_s, widths_m=w_s, scores=None, heights_m=g.finger_width_m, depths_m=d_s,
+                object_ids=int(ids[0]) if len(ids) and np.all(ids == ids[0]) else -1, frame=grasps.frame,
+                check=False)
+            raw_given = np.concatenate([raw_given, np.full(len(swept), np.nan)])
             grasps = GraspGroup(np.concatenate([grasps.array, swept.array]), frame=grasps.frame)
     scene = pts if scene_points is None else np.asarray(scene_points, dtype=np.float64).reshape(-1, 3)
     if not np.all(np.isfinite(scene)):
@@ -437,8 +450,10 @@ def score_grasps(
                      + g.palm_width_m / 2 + g.palm_height_m / 2 + 0.5 * np.sqrt(3) * cfg.collision_voxel_m)
         reach = float(np.linalg.norm(t - mid, axis=1).max()) + box_reach
         dist = np.linalg.norm(scene - mid, axis=1)
-        scene = drop_isolated_points(scene[dist < reach + cfg.isolated_radius_m], cfg.isolated_radius_m,
-                                     cfg.isolated_min_neighbours)
+        # every point another one's 27-cell block counts lies within 2 sqrt(3) radius of it: with that margin the
+        # verdict on each point inside the reach is the one the whole scene gives, whatever the crop's centre
+        scene = drop_isolated_points(scene[dist < reach + 2 * np.sqrt(3) * cfg.isolated_radius_m + 1e-6],
+                                     cfg.isolated_radius_m, cfg.isolated_min_neighbours)
         scene = scene[np.linalg.norm(scene - mid, axis=1) < reach]
     nan = np.full(n, np.nan)
     comp: dict[str, np.ndarray] = {}
@@ -459,9 +474,18 @@ def score_grasps(
     fail["centroid_offset"] = np.hypot(axial, lateral) > cfg.gates.max_centroid_offset_m
     wts = cfg.weights.as_array()
     w_anti, w_q = wts[COMPONENTS.index("anti")], wts[COMPONENTS.index("q")]
-    partial_a = np.zeros(n)
-    for name in ("raw", "radial", "angle", "centroid"):
-        partial_a = partial_a + wts[COMPONENTS.index(name)] * comp[name]
+    # a swept pose's raw score waits for its pad contacts (stage B); until then it is bounded by its best value
+    pending = np.isnan(comp["raw"])
+    raw_bound = np.where(pending, 1.0 if wts[COMPONENTS.index("raw")] >= 0 else 0.0, comp["raw"])
+    dropped = np.zeros(n, dtype=bool)  # swept poses the pads do not hold: not candidates (side_sweep_raw)
+
+    def partial_of(raw: np.ndarray, sel: slice | np.ndarray) -> np.ndarray:
+        out = np.zeros(len(raw))
+        for name in ("raw", "radial", "angle", "centroid"):
+            out = out + wts[COMPONENTS.index(name)] * (raw if name == "raw" else comp[name][sel])
+        return out
+
+    partial_a = partial_of(raw_bound, slice(None))
     upper = partial_a + max(w_anti, 0.0) + max(w_q, 0.0)  # S_anti, S_Q in [0, 1]
     ok_a = ~(fail["width"] | fail["tilt"] | fail["centroid_offset"])
 
@@ -487,6 +511,15 @@ def score_grasps(
             return
         Ri, ti, wi, di = R[idx], t[idx], w[idx], d[idx]
         con = jaw_contacts(pts, nrm, Ri, ti, wi, di, g)
+        sw = pending[idx]
+        if sw.any():
+            keep, raw_s = side_sweep_raw(JawContacts(con.points[sw], con.normals[sw], con.valid[sw],
+                                                     con.n_between[sw]), Ri[sw], cfg.side_sweep)
+            comp["raw"][idx[sw]] = np.where(keep, raw_s, np.nan)
+            dropped[idx[sw][~keep]] = True
+            pending[idx[sw]] = False
+            ok_a[idx[sw][~keep]] = False
+            partial_a[idx[sw]] = partial_of(np.where(keep, raw_s, 0.0), idx[sw])
         contacts[idx], contact_normals[idx] = con.points, con.normals
         comp["n_between"][idx] = con.n_between
         anti, theta_n = antipodal_score(con.normals, Ri[:, :, 1], cfg.friction_mu)
@@ -565,6 +598,17 @@ def score_grasps(
                 stage_b(order_a[pos_a: pos_a + batch_b])
                 pos_a += batch_b
 
+    if dropped.any():  # as side_sweep_grasps: swept poses whose pads do not hold the object are no candidates
+        keep_i = np.flatnonzero(~dropped)
+        grasps = GraspGroup(grasps.array[keep_i], frame=grasps.frame)
+        comp = {k: v[keep_i] for k, v in comp.items()}
+        fail = {k: v[keep_i] for k, v in fail.items()}
+        reason, contacts, contact_normals = reason[keep_i], contacts[keep_i], contact_normals[keep_i]
+        partial_a, upper, ok_a, done_b = partial_a[keep_i], upper[keep_i], ok_a[keep_i], done_b[keep_i]
+        n = len(keep_i)
+    if n > n_given:  # the swept poses' score column: their raw score (NaN where their contacts were not computed)
+        sw_rows = comp["swept"] == 1
+        grasps.scores = np.where(sw_rows, comp["raw"], grasps.scores)
     comp["q"] = np.clip(comp["q1"] / q_ref, 0.0, 1.0) if q_ref > 0 else np.zeros(n)
     comp["final"] = partial_a + w_anti * comp["anti"] + w_q * comp["q"]
     comp["upper_bound"] = upper

@@ -38,7 +38,7 @@ from transgrasp.core.errors import FrameMismatchError, InputError
 from transgrasp.core.grasp import GraspGroup
 from transgrasp.geometry import ObjectGeometry, PointCloud, TablePlane, fit_object_frame
 from transgrasp.geometry.fitting import MAX_COORDINATE_M
-from transgrasp.grasp.contacts import jaw_contacts, revolution_contact_cloud
+from transgrasp.grasp.contacts import JawContacts, jaw_contacts, revolution_contact_cloud
 from transgrasp.grasp.gripper import GripperConfig, gripper_collides, local_planes
 
 __all__ = [
@@ -51,6 +51,8 @@ __all__ = [
     "drop_isolated_points",
     "sample_antipodal_grasps",
     "side_sweep_grasps",
+    "side_sweep_poses",
+    "side_sweep_raw",
     "voxel_downsample",
 ]
 
@@ -442,46 +444,21 @@ class SideSweepConfig:
     """The palm stops this far short of the object (as :class:`SamplerConfig`)."""
 
 
-def side_sweep_grasps(
+def side_sweep_poses(
     points: np.ndarray,
-    normals: np.ndarray,
     geometry: ObjectGeometry,
     cfg: SideSweepConfig,
     gripper: GripperConfig,
     *,
     table: TablePlane | None = None,
-    frame: str = "cam",
-    object_id: int = -1,
     height_window_m: tuple[float, float] | None = None,
-) -> GraspGroup:
-    """Side grasps whose closing line crosses the object's axis, on a grid of heights × azimuths × tilts.
-
-    Random antipodal seeds reach a crowded vessel's few free approach windows (a gap of 10–20° between two
-    neighbours) only by chance, and the sampler's approach sweep steps 30° at a time; this grid covers every
-    height of the object (``height_step_m``), every approach direction around it (``azimuth_step_deg``, camera
-    side) and the shallow tilts (``elevations_deg``) a side grasp of an upright vessel is best made with. Each
-    pose is centred between the object's extreme points along its closing axis inside the pads' band, opened to
-    that span plus the clearance, pushed to its contact depth (:func:`contact_depths`) and kept when both pads
-    touch the object with ``min_points_between`` points between them. The score column holds the sampler's
-    task-agnostic raw score (antipodality and fill). Nothing is tested for collisions here: the refiner's gates
-    do that for every candidate, approach path included.
-
-    Args:
-        points, normals: (P, 3) the object's contact cloud (its model surface, or the visible points with their
-            completed back) and outward unit normals, in ``frame``.
-        geometry: the object's frame (centroid, unit axis); the axis is turned to point up (toward the table's
-            normal when a table is given).
-        cfg: sweep settings; gripper: the gripper whose pads and stroke the grasps must fit.
-        table: the support plane (same frame), for the depth limit of downward approaches.
-        height_window_m: only heights (along the axis, from the centroid) in ``[lo, hi]``, e.g. where the
-            refiner's centre-of-mass gate can pass them; None: the object's whole height.
-
-    Returns:
-        GraspGroup in ``frame`` (empty when ``cfg.enabled`` is False or nothing fits), in grid order.
-    """
-    empty = GraspGroup(frame=frame)
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The poses of :func:`side_sweep_grasps` before their pad contacts are judged: ``(R (N, 3, 3), centres (N, 3),
+    widths (N,), depths (N,))`` in grid order, every pose centred and opened to fit the stroke and pushed to its
+    contact depth. :func:`side_sweep_raw` on their :func:`jaw_contacts` gives which of them the sweep keeps and
+    their raw score; the refiner defers that to the poses its ranking reaches."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    nrm = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+    empty = (np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0))
     if not cfg.enabled or len(pts) < 2:
         return empty
     if cfg.height_step_m <= 0 or cfg.azimuth_step_deg <= 0:
@@ -525,36 +502,124 @@ def side_sweep_grasps(
     c = c[fwd]
     if len(R) == 0:
         return empty
+    # The poses of one (height, tilt) group share their centre's height h and tilt e. Their z axis is
+    # -cos(e) axis + sin(e) radial, so a point at axial offset s - h and distance rho from the axis has
+    # |q_z| >= cos(e) |s - h| - |sin(e)| rho: only the points of a slab around h can lie in a group's pad band (or
+    # palm footprint), and each step below looks at that slab alone. local_planes gives every point's coordinates
+    # bit for bit whichever others share the call, so the result is that of the whole cloud.
+    group = (np.arange(len(heights))[:, None, None] * len(elev) + np.arange(len(elev))[None, :, None]
+             + np.zeros((1, 1, len(phis)), dtype=np.int64)).reshape(-1)[fwd]
+    rho = float(np.linalg.norm((pts - centroid) - s[:, None] * axis, axis=1).max())
+    slack = 1e-4  # metres, far above float32 rounding of the local coordinates
+
+    def slabs(half_extent_m: float, groups: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(pose indices, point indices) per group present in ``groups``: points that can have |q_z| <= half."""
+        out = []
+        for gi in np.unique(groups):
+            h, e = heights[gi // len(elev)], elev[gi % len(elev)]
+            poses = np.flatnonzero(groups == gi)
+            if np.cos(e) < 0.1:  # near-vertical approaches: no useful slab
+                out.append((poses, np.arange(len(pts))))
+                continue
+            half = (half_extent_m + abs(np.sin(e)) * rho) / np.cos(e) + slack
+            out.append((poses, np.flatnonzero(np.abs(s - h) <= half)))
+        return out
+
     # centre and width: the object's extreme points along the closing axis inside the pads' band
     pts_T = np.ascontiguousarray(pts.T.astype(np.float32))
     lo = np.full(len(R), np.inf)
     hi = np.full(len(R), -np.inf)
-    chunk = int(np.clip(2**17 // max(len(pts), 1), 8, 256))
-    for start in range(0, len(R), chunk):
-        sl = slice(start, start + chunk)
-        q = local_planes(pts_T, R[sl].astype(np.float32), c[sl].astype(np.float32))
-        band = (np.abs(q[:, 2]) <= half_band) & (np.abs(q[:, 0]) <= g.finger_length_m)
-        lo[sl] = np.where(band, q[:, 1], np.inf).min(axis=1)
-        hi[sl] = np.where(band, q[:, 1], -np.inf).max(axis=1)
+    R32, c32 = R.astype(np.float32), c.astype(np.float32)
+    for poses, near in slabs(half_band, group):
+        if near.size == 0:
+            continue
+        sub_T = np.ascontiguousarray(pts_T[:, near])
+        chunk = int(np.clip(2**17 // near.size, 8, 256))
+        for start in range(0, len(poses), chunk):
+            sl = poses[start: start + chunk]
+            q = local_planes(sub_T, R32[sl], c32[sl])
+            band = (np.abs(q[:, 2]) <= half_band) & (np.abs(q[:, 0]) <= g.finger_length_m)
+            lo[sl] = np.where(band, q[:, 1], np.inf).min(axis=1)
+            hi[sl] = np.where(band, q[:, 1], -np.inf).max(axis=1)
     found = np.isfinite(lo) & np.isfinite(hi)
-    R, c, lo, hi = R[found], c[found], lo[found], hi[found]
-    c = c + ((lo + hi) / 2)[:, None] * R[:, :, 1]
+    R, c, lo, hi, group = R[found], c[found], lo[found], hi[found], group[found]
+    c = c + ((lo + hi) / 2)[:, None] * R[:, :, 1]  # moves c across the axis only: the slabs still hold
     w = (hi - lo) + 2 * g.clearance_m
     fits = (w <= g.stroke_m) & (w >= g.min_width_m)
-    R, c, w = R[fits], c[fits], w[fits]
+    R, c, w, group = R[fits], c[fits], w[fits], group[fits]
     if len(R) == 0:
         return empty
-    depths = contact_depths(pts, R, c, w, g, cfg.depth_range_m, cfg.palm_margin_m, table)
-    con = jaw_contacts(pts, nrm, R, c, w, depths, g)
-    good = con.valid & (con.n_between >= cfg.min_points_between)
+    depths = np.zeros(len(R))
+    for poses, near in slabs(g.palm_height_m / 2, group):  # contact_depths: the palm's footprint, |q_z| <= h/2
+        depths[poses] = contact_depths(pts[near], R[poses], c[poses], w[poses], g, cfg.depth_range_m,
+                                       cfg.palm_margin_m, table)
+    return R, c, w, depths
+
+
+def side_sweep_raw(
+    contacts: JawContacts, rotations: np.ndarray, cfg: SideSweepConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(keep, raw)`` of swept poses from their pad contacts (:func:`jaw_contacts` of the poses of
+    :func:`side_sweep_poses` on the same cloud): ``keep`` (N,) bool — both pads touch the object with
+    ``min_points_between`` points between them; ``raw`` (N,) the sampler's raw score (antipodality and fill),
+    meaningful where ``keep``."""
+    good = contacts.valid & (contacts.n_between >= cfg.min_points_between)
+    closing = rotations[:, :, 1]
+    normals_c = contacts.normals
+    with np.errstate(invalid="ignore"):
+        antipodality = np.clip(np.minimum(np.einsum("ni,ni->n", normals_c[:, 0], -closing),
+                                          np.einsum("ni,ni->n", normals_c[:, 1], closing)), 0, 1)
+    fill = np.clip(contacts.n_between / cfg.saturation_points, 0.0, 1.0)
+    return good, 0.5 * antipodality + 0.5 * fill
+
+
+def side_sweep_grasps(
+    points: np.ndarray,
+    normals: np.ndarray,
+    geometry: ObjectGeometry,
+    cfg: SideSweepConfig,
+    gripper: GripperConfig,
+    *,
+    table: TablePlane | None = None,
+    frame: str = "cam",
+    object_id: int = -1,
+    height_window_m: tuple[float, float] | None = None,
+) -> GraspGroup:
+    """Side grasps whose closing line crosses the object's axis, on a grid of heights × azimuths × tilts.
+
+    Random antipodal seeds reach a crowded vessel's few free approach windows (a gap of 10–20° between two
+    neighbours) only by chance, and the sampler's approach sweep steps 30° at a time; this grid covers every
+    height of the object (``height_step_m``), every approach direction around it (``azimuth_step_deg``, camera
+    side) and the shallow tilts (``elevations_deg``) a side grasp of an upright vessel is best made with. Each
+    pose is centred between the object's extreme points along its closing axis inside the pads' band, opened to
+    that span plus the clearance, pushed to its contact depth (:func:`contact_depths`) and kept when both pads
+    touch the object with ``min_points_between`` points between them. The score column holds the sampler's
+    task-agnostic raw score (antipodality and fill). Nothing is tested for collisions here: the refiner's gates
+    do that for every candidate, approach path included.
+
+    Args:
+        points, normals: (P, 3) the object's contact cloud (its model surface, or the visible points with their
+            completed back) and outward unit normals, in ``frame``.
+        geometry: the object's frame (centroid, unit axis); the axis is turned to point up (toward the table's
+            normal when a table is given).
+        cfg: sweep settings; gripper: the gripper whose pads and stroke the grasps must fit.
+        table: the support plane (same frame), for the depth limit of downward approaches.
+        height_window_m: only heights (along the axis, from the centroid) in ``[lo, hi]``, e.g. where the
+            refiner's centre-of-mass gate can pass them; None: the object's whole height.
+
+    Returns:
+        GraspGroup in ``frame`` (empty when ``cfg.enabled`` is False or nothing fits), in grid order.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    nrm = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+    R, c, w, depths = side_sweep_poses(pts, geometry, cfg, gripper, table=table, height_window_m=height_window_m)
+    if len(R) == 0:
+        return GraspGroup(frame=frame)
+    con = jaw_contacts(pts, nrm, R, c, w, depths, gripper)
+    good, raw = side_sweep_raw(con, R, cfg)
     if not np.any(good):
-        return empty
-    closing = R[good][:, :, 1]
-    normals_c = con.normals[good]
-    antipodality = np.clip(np.minimum(np.einsum("ni,ni->n", normals_c[:, 0], -closing),
-                                      np.einsum("ni,ni->n", normals_c[:, 1], closing)), 0, 1)
-    fill = np.clip(con.n_between[good] / cfg.saturation_points, 0.0, 1.0)
+        return GraspGroup(frame=frame)
     return GraspGroup.from_poses(
-        R[good], c[good], widths_m=w[good], scores=0.5 * antipodality + 0.5 * fill, heights_m=g.finger_width_m,
+        R[good], c[good], widths_m=w[good], scores=raw[good], heights_m=gripper.finger_width_m,
         depths_m=depths[good], object_ids=object_id, frame=frame, check=False,
     )
