@@ -116,9 +116,13 @@ def test_lazy_sweep_chooses_as_the_eager_sweep_handed_in(seed: int) -> None:
     assert np.isnan(fast.components["raw"][swept]).sum() > swept.sum() // 4
     # which is safe because the bound the ranking kept for a swept pose it never reached is at least the final
     # score that pose has once everything about it is computed (the exhaustive run, rows matched by pose)
-    rows = {r.tobytes(): i for i, r in enumerate(full.grasps.array[:, 1:])}
-    pairs = [(i, rows[fast.grasps.array[i, 1:].tobytes()]) for i in np.flatnonzero(swept & np.isnan(
-        fast.components["raw"])) if fast.grasps.array[i, 1:].tobytes() in rows]
+    # (an unreached pose's score and depth columns hold 0: match on width, height, rotation, translation, id)
+    pose = np.r_[1:3, 4:full.grasps.array.shape[1]]
+    rows = {r.tobytes(): i for i, r in enumerate(full.grasps.array[:, pose])}
+    unreached = np.flatnonzero(swept & np.isnan(fast.components["raw"]))
+    assert np.all(fast.grasps.scores[unreached] == 0) and np.all(fast.grasps.depths[unreached] == 0)
+    pairs = [(i, rows[fast.grasps.array[i, pose].tobytes()]) for i in unreached
+             if fast.grasps.array[i, pose].tobytes() in rows]
     bound = fast.components["upper_bound"][[i for i, _ in pairs]]
     final = full.components["final"][[j for _, j in pairs]]
     scored = np.isfinite(final)

@@ -14,12 +14,12 @@ For an upright object (side grasps) the candidates handed in are joined by the s
 object's axis at every height the centre-of-mass gate can pass, every approach direction and shallow tilts.
 They go through the same scores and gates (component ``swept`` = 1; :attr:`ScoredGrasps.given` marks the
 others, e.g. for a generator-only baseline). The sweep is lazy: its poses join stage A with their raw score
-bounded by 1; their pad contacts — which decide whether the sweep keeps a pose (both pads on the object,
-``min_points_between`` points between them) and give its raw score — are those stage B computes anyway, for the
-poses the ranking reaches. Poses found not kept leave the list, as :func:`side_sweep_grasps` would drop them;
-those never reached stay with raw NaN (``not_computed``). Exhaustive scoring (``top_k=None``) therefore lists
-exactly the candidates of the eager sweep, and the bound keeps the top-k exact. Scene points that no other point
-stands near are stray sensor returns and do not count as obstacles (``isolated_radius_m``).
+bounded by 1; their contact depths and pad contacts — which decide whether the sweep keeps a pose (both pads
+on the object, ``min_points_between`` points between them) and give its raw score — are computed in stage B,
+for the poses the ranking reaches. Poses found not kept leave the list, as :func:`side_sweep_grasps` would
+drop them; those never reached stay with raw NaN (``not_computed``). Exhaustive scoring (``top_k=None``)
+therefore lists exactly the candidates of the eager sweep, and the bound keeps the top-k exact. Scene points
+that no other point stands near are stray sensor returns and do not count as obstacles (``isolated_radius_m``).
 
 Speed (branch and bound, exact): stage A — the pose-only terms (S_raw, S_radial, S_angle,
 S_centroid) and gates (tilt, offset, width) — runs on all N candidates. Stage B — pad contacts,
@@ -66,6 +66,7 @@ from transgrasp.grasp.sampler import (
     SideSweepConfig,
     check_object_cloud,
     check_object_geometry,
+    contact_depths,
     drop_isolated_points,
     side_sweep_poses,
     side_sweep_raw,
@@ -236,8 +237,9 @@ class ScoredGrasps:
 
     Attributes:
         grasps: the given candidates in input order, then those of the refiner's side sweep (``swept``
-            component 1; see ``RefineConfig.side_sweep``); their score column is still ``S_raw`` (NaN for a swept
-            pose the ranking never reached: its contacts, hence its raw score, were not computed).
+            component 1; see ``RefineConfig.side_sweep``); their score column is still ``S_raw``. A swept pose the
+            ranking never reached had neither its contact depth nor its pad contacts (hence its raw score)
+            computed: its score and depth columns hold 0 and its ``raw`` component is NaN.
         components: name -> (N,) array: the six weighted terms (``COMPONENTS``), ``final``
             (S_final), ``swept`` (1 for the side sweep's candidates, 0 for the given ones), and diagnostics
             ``q1`` (unnormalised), ``tilt_deg``, ``axial_offset_m``,
@@ -414,11 +416,11 @@ def score_grasps(
         lim = cfg.gates.max_centroid_offset_m
         # the sweep's poses only: which of them both pads hold and their raw score come from the pad contacts,
         # computed in stage B for the poses the ranking reaches (side_sweep_grasps computes them for all)
-        R_s, c_s, w_s, d_s = side_sweep_poses(pts, geometry, cfg.side_sweep, cfg.gripper, table=table,
-                                              height_window_m=(com_h - lim, com_h + lim))
+        R_s, c_s, w_s, _ = side_sweep_poses(pts, geometry, cfg.side_sweep, cfg.gripper, table=table,
+                                              height_window_m=(com_h - lim, com_h + lim), with_depths=False)
         if len(R_s):
             swept = GraspGroup.from_poses(
-                R_s, c_s, widths_m=w_s, scores=None, heights_m=g.finger_width_m, depths_m=d_s,
+                R_s, c_s, widths_m=w_s, scores=None, heights_m=g.finger_width_m, depths_m=0.0,
                 object_ids=int(ids[0]) if len(ids) and np.all(ids == ids[0]) else -1, frame=grasps.frame,
                 check=False)
             raw_given = np.concatenate([raw_given, np.full(len(swept), np.nan)])
@@ -441,11 +443,14 @@ def score_grasps(
     t = grasps.translations.copy()
     w = grasps.widths.copy()
     d = grasps.depths.copy()
+    d[n_given:] = np.nan  # the swept poses' depths: computed in stage B for those the ranking reaches
     if n and len(scene) and cfg.isolated_min_neighbours > 0 and cfg.isolated_radius_m > 0:
         # stray returns are judged only where a gripper box can reach: a sphere holding every candidate's boxes
         # on its whole approach path (the sum of the box extents bounds their distance from the grasp centre)
         mid = t.mean(axis=0)
-        box_reach = (max(float(d.max()), 0.0) + g.finger_length_m + g.palm_depth_m
+        # a swept pose's depth (not computed yet) is at most the top of the sweep's depth range
+        d_most = float(np.where(np.isnan(d), cfg.side_sweep.depth_range_m[1], d).max())
+        box_reach = (max(d_most, 0.0) + g.finger_length_m + g.palm_depth_m
                      + max((*cfg.gates.approach_path_m, 0.0)) + float(w.max()) / 2 + g.finger_thickness_m
                      + g.palm_width_m / 2 + g.palm_height_m / 2 + 0.5 * np.sqrt(3) * cfg.collision_voxel_m)
         reach = float(np.linalg.norm(t - mid, axis=1).max()) + box_reach
@@ -509,9 +514,13 @@ def score_grasps(
     def stage_b(idx: np.ndarray) -> None:
         if idx.size == 0:
             return
+        sw = pending[idx]
+        if sw.any():  # the swept poses' contact depths, as side_sweep_poses computes them
+            s_i = idx[sw]
+            d[s_i] = contact_depths(pts, R[s_i], t[s_i], w[s_i], g, cfg.side_sweep.depth_range_m,
+                                    cfg.side_sweep.palm_margin_m, table)
         Ri, ti, wi, di = R[idx], t[idx], w[idx], d[idx]
         con = jaw_contacts(pts, nrm, Ri, ti, wi, di, g)
-        sw = pending[idx]
         if sw.any():
             keep, raw_s = side_sweep_raw(JawContacts(con.points[sw], con.normals[sw], con.valid[sw],
                                                      con.n_between[sw]), Ri[sw], cfg.side_sweep)
@@ -605,10 +614,12 @@ def score_grasps(
         fail = {k: v[keep_i] for k, v in fail.items()}
         reason, contacts, contact_normals = reason[keep_i], contacts[keep_i], contact_normals[keep_i]
         partial_a, upper, ok_a, done_b = partial_a[keep_i], upper[keep_i], ok_a[keep_i], done_b[keep_i]
+        d = d[keep_i]
         n = len(keep_i)
-    if n > n_given:  # the swept poses' score column: their raw score (NaN where their contacts were not computed)
-        sw_rows = comp["swept"] == 1
-        grasps.scores = np.where(sw_rows, comp["raw"], grasps.scores)
+    if n > n_given:  # the swept poses' score and depth columns: their raw score and contact depth where computed
+        known = (comp["swept"] == 1) & np.isfinite(comp["raw"])  # (0 where not: a GraspGroup holds no NaN)
+        grasps.scores = np.where(known, comp["raw"], grasps.scores)
+        grasps.depths[:] = np.where(known, d, grasps.depths)
     comp["q"] = np.clip(comp["q1"] / q_ref, 0.0, 1.0) if q_ref > 0 else np.zeros(n)
     comp["final"] = partial_a + w_anti * comp["anti"] + w_q * comp["q"]
     comp["upper_bound"] = upper

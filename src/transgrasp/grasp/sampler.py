@@ -452,11 +452,14 @@ def side_sweep_poses(
     *,
     table: TablePlane | None = None,
     height_window_m: tuple[float, float] | None = None,
+    with_depths: bool = True,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The poses of :func:`side_sweep_grasps` before their pad contacts are judged: ``(R (N, 3, 3), centres (N, 3),
     widths (N,), depths (N,))`` in grid order, every pose centred and opened to fit the stroke and pushed to its
-    contact depth. :func:`side_sweep_raw` on their :func:`jaw_contacts` gives which of them the sweep keeps and
-    their raw score; the refiner defers that to the poses its ranking reaches."""
+    contact depth (``with_depths=False``: NaN, for a caller that computes :func:`contact_depths` itself, with
+    ``cfg.depth_range_m`` and ``cfg.palm_margin_m``, where it needs them). :func:`side_sweep_raw` on their
+    :func:`jaw_contacts` gives which of them the sweep keeps and their raw score; the refiner defers both to the
+    poses its ranking reaches."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     empty = (np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0))
     if not cfg.enabled or len(pts) < 2:
@@ -549,8 +552,9 @@ def side_sweep_poses(
     R, c, w, group = R[fits], c[fits], w[fits], group[fits]
     if len(R) == 0:
         return empty
-    depths = np.zeros(len(R))
-    for poses, near in slabs(g.palm_height_m / 2, group):  # contact_depths: the palm's footprint, |q_z| <= h/2
+    depths = np.full(len(R), np.nan)
+    # contact_depths looks at the palm's footprint, |q_z| <= palm_height / 2
+    for poses, near in slabs(g.palm_height_m / 2, group) if with_depths else []:
         depths[poses] = contact_depths(pts[near], R[poses], c[poses], w[poses], g, cfg.depth_range_m,
                                        cfg.palm_margin_m, table)
     return R, c, w, depths
