@@ -698,7 +698,7 @@ class Pipeline:
                         model_quality=None if model is None else model.quality,
                     )
                     obj.choice = obj.scored.choose()
-        chosen_object = self._pick_target(objects, target, reasons)
+        chosen_object = self._pick_target(objects, target, reasons, min_agree=cfg.shape.min_agree)
         chosen = objects[chosen_object].chosen if chosen_object is not None else None
         refusal = None
         if chosen is None and not reasons:
@@ -745,7 +745,14 @@ class Pipeline:
         return candidates[np.nonzero(sel)[0]]  # type: ignore[return-value]
 
     @staticmethod
-    def _pick_target(objects: list[ObjectResult], target: int | None, reasons: list[str]) -> int | None:
+    def _pick_target(
+        objects: list[ObjectResult], target: int | None, reasons: list[str], min_agree: int = 0
+    ) -> int | None:
+        """The named target, else the object with the best chosen grasp — among the objects whose place the sensor
+        confirms first: a one-view model that fewer than ``min_agree`` depth returns agree with stands where the
+        silhouette and the bench put it, and along the line of sight that is the weak direction (3–10 mm on
+        Tracebot; 69 mm on the demo's 10 ml cylinder, whose foot the mask left out: its perfect side grasp closed
+        beside the glass in the twin). Such an object is still grasped when nothing better is there."""
         if target is not None:
             if not 0 <= target < len(objects):
                 reasons.append(
@@ -753,7 +760,11 @@ class Pipeline:
                 )
                 return None
             return target
-        ranked = sorted((o for o in objects if o.chosen is not None), key=lambda o: -o.best_final_score())
+        def confirmed(o: ObjectResult) -> bool:
+            return not isinstance(o.model, ObjectModel) or o.model.n_agree >= min_agree
+
+        ranked = sorted((o for o in objects if o.chosen is not None),
+                        key=lambda o: (not confirmed(o), -o.best_final_score()))
         return ranked[0].index if ranked else None
 
     @staticmethod

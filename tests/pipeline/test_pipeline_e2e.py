@@ -204,3 +204,25 @@ def test_an_rgbd_segmenter_gets_the_raw_depth_and_intrinsics(scene, wants_depth)
         assert d is frame.depth_m and K is frame.intrinsics  # the raw sensor depth, never the completed one
     else:
         assert d is None and K is None
+
+
+@pytest.mark.parametrize(("agree", "picked"), [((5, 200), 1), ((200, 200), 0), ((5, 5), 0)])
+def test_an_object_whose_place_no_return_confirms_is_picked_only_when_nothing_better_is_there(agree, picked):
+    # object 0 has the better grasp (0.98 vs 0.90); when fewer than min_agree returns agree with its model and the
+    # other's model is confirmed, the other is picked (the demo's 10 ml cylinder: modelled 69 mm behind the glass)
+    from dataclasses import replace
+
+    from transgrasp.core.grasp import Grasp
+    from transgrasp.pipeline import ObjectResult
+    from transgrasp.shape import RevolutionModel
+
+    base = RevolutionModel(axis=np.array([0.0, -1.0, 0.0]), foot=np.array([0.0, 0.05, 0.5]),
+                           heights_m=np.array([0.0, 0.1]), radii_m=np.array([0.03, 0.03]))
+    objects = []
+    for i, (n, s) in enumerate(zip(agree, (0.98, 0.90), strict=True)):
+        o = ObjectResult(i, 1, 0.9, 1000, model=replace(base, n_agree=n),
+                         choice=Grasp.from_pose(np.eye(3), np.zeros(3), width_m=0.07))
+        o.best_final_score = (lambda s=s: s)  # type: ignore[method-assign]
+        objects.append(o)
+    assert Pipeline._pick_target(objects, None, [], min_agree=30) == picked
+    assert Pipeline._pick_target(objects, None, []) == 0  # min_agree 0: the best grasp, as before
