@@ -289,7 +289,19 @@ def glass_evidence(
     bench at its depth loses a return (:func:`bench_missing_share`, less ``occupied``: other objects); a return
     counts as the bench when it lies within the proposals' cut of the plane (``noise_a``: the frame's
     :func:`bench_noise`)."""
-    z_model, _ = model.render(intrinsics)
+    box = model.project_bbox(intrinsics)
+    if mask is not None and box is not None:
+        # only the silhouette inside the mask counts: cast the rays of the mask's box alone (a misplaced proposal's
+        # model can span the whole frame, or reach behind the camera: 1 s a render at 640x480)
+        rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+        if len(rows) == 0:
+            return GlassEvidence(0, 0.0, 0.0, 0.0)
+        x0, y0 = max(box[0], int(cols[0])), max(box[1], int(rows[0]))
+        x1, y1 = min(box[2], int(cols[-1]) + 1), min(box[3], int(rows[-1]) + 1)
+        box = (x0, y0, x1, y1) if x1 > x0 and y1 > y0 else None
+    if box is None:
+        return GlassEvidence(0, 0.0, 0.0, 0.0)
+    z_model, _ = model.render(intrinsics, bbox=box)
     sil = z_model > 0
     if mask is not None:
         sil &= mask
