@@ -59,13 +59,9 @@ class BoxModel(ObjectModel):
         size_m: (3,) metres: width (along ``e_w``), length (along ``axis × e_w``), height.
         pose: always ``"standing"``.
         frame: frame of every vector (``"cam"``).
-        iou: silhouette of the model vs the mask it was fitted to.
-        scale: factor the depth returns applied to the silhouette-and-plane model (about the camera centre).
-        n_agree: depth returns that agreed with the model and fixed ``scale``.
-        residual_m: median |raw − model| depth over those returns (NaN without any).
-        quality: ``good`` / ``fair`` / ``poor`` (see :class:`transgrasp.shape.ShapeConfig`).
+        iou, scale, n_agree, residual_m, quality, notes: the fit record (see
+            :class:`transgrasp.shape.model.ObjectModel`).
         square: the footprint's hidden extent was assumed equal to the seen one.
-        notes: what the fit noticed.
     """
 
     axis: np.ndarray

@@ -79,11 +79,17 @@ class ObjectModel(ABC):
     pose: Literal["standing", "lying"]
     frame: str
     iou: float
+    """Silhouette of the model vs the mask it was fitted to."""
     scale: float
+    """Factor the depth returns applied to the silhouette-and-plane model (about the camera centre)."""
     n_agree: int
+    """Depth returns that agreed with the model and fixed ``scale``."""
     residual_m: float
+    """Median |raw − model| depth over those returns (NaN without any)."""
     quality: Quality
+    """``good`` / ``fair`` / ``poor`` (see :class:`transgrasp.shape.ShapeConfig`)."""
     notes: tuple[str, ...]
+    """What the fit noticed."""
 
     def _set_pose(self, axis: np.ndarray, foot: np.ndarray) -> None:
         """Check ``axis`` and ``foot`` (finite 3-vectors, a non-zero axis) and store them, the axis made unit (for
@@ -214,12 +220,8 @@ class RevolutionModel(ObjectModel):
         pose: ``"standing"`` (axis along the bench normal) or ``"lying"``.
         open_top: no disk at the top: the inside shows through the rim (thin walls).
         frame: frame of every vector (``"cam"``).
-        iou: silhouette of the model vs the mask it was fitted to.
-        scale: factor the depth returns applied to the silhouette-and-plane model (about the camera centre).
-        n_agree: depth returns that agreed with the model and fixed ``scale``.
-        residual_m: median |raw − model| depth over those returns (NaN without any).
-        quality: ``good`` / ``fair`` / ``poor`` (see :class:`transgrasp.shape.ShapeConfig`).
-        notes: what the fit noticed (e.g. carving disabled along an occluded side).
+        iou, scale, n_agree, residual_m, quality, notes: the fit record (see :class:`ObjectModel`; the notes e.g.
+            that carving was disabled along an occluded side).
     """
 
     axis: np.ndarray

@@ -103,11 +103,11 @@ def prepare_candidates(
     n = int((mask & (d > 0)).sum())
     if cfg.object_model == "off" and n < cfg.min_cloud_points:
         return None, f"only {n} valid {depth} depth points on object {target} (< {cfg.min_cloud_points})"
-    use_models = depth == "raw" and cfg.object_model != "off"
     pipe = Pipeline(_pipeline_config(cfg, depth, seed, "given", exhaustive=exhaustive))
     frame, table = _sensor_frame(sample, scene, depth)
-    res = pipe(frame, instances=instances_from_masks(masks), depth_m=None if use_models else d, target=k,
-               table=table)
+    # the models' depth (raw) is the pipeline's own; the true and the completed depth are handed in
+    res = pipe(frame, instances=instances_from_masks(masks), depth_m=None if pipe.config.depth == "model" else d,
+               target=k, table=table)
     return _target_candidates(res.objects[k], target)
 
 
@@ -181,8 +181,7 @@ def _network_candidates(
         _NETWORK_PIPELINES.clear()  # one at a time: each holds the detector
         _NETWORK_PIPELINES[key] = pipe
     frame, table = _sensor_frame(sample, scene, depth)
-    use_models = depth == "raw" and cfg.object_model != "off"
-    res = pipe(frame, depth_m=None if use_models else frame.depth_m, table=table)
+    res = pipe(frame, depth_m=None if pipe.config.depth == "model" else frame.depth_m, table=table)
     true = np.asarray(sample.instance_ids) == target
     if not true.any():
         return None, f"object {target} is not visible in the frame"
