@@ -210,8 +210,11 @@ def test_open_top_is_chosen_when_the_returns_see_the_inside():
     fit = fit_standing_revolution(mask, K, plane, depth_m=_returns(depth, 0.3, 1))
     assert isinstance(fit, RevolutionModel)
     assert fit.open_top and abs(fit.height_m - 0.08) < 5e-3
-    hull = fit_standing_revolution(mask, K, plane)  # without returns: the closed hull, taller than the beaker
-    assert isinstance(hull, RevolutionModel) and not hull.open_top and hull.height_m > 0.085
+    # without returns: closed, cut at the rim (the hull's cone above it projects inside the rim; before the cut
+    # the model rose to ~100 mm here)
+    hull = fit_standing_revolution(mask, K, plane)
+    assert isinstance(hull, RevolutionModel) and not hull.open_top and abs(hull.height_m - 0.08) < 5e-3
+    assert any("flat top" in n for n in hull.notes)
     # a closed can of the same outline: its cap returns keep the model closed
     can = RevolutionModel(axis=up, foot=centre, heights_m=np.array([0.0, 0.08]), radii_m=np.array([0.03, 0.03]))
     closed = fit_standing_revolution(can.render(K)[0] > 0, K, plane, depth_m=_returns(can.render(K)[0], 0.3, 2))

@@ -134,6 +134,9 @@ class ShapeConfig:
     box_iou_margin: float = 0.03
     """The box must beat the solid of revolution's IoU by this (a box explains a cylinder seen from low to 0.98,
     a solid of revolution the same cylinder to 0.99)."""
+    rim_iou_tol: float = 0.005
+    """A standing model's top is cut at the lowest height where a flat top explains the mask within this IoU of
+    the carved hull (the hull's cone above a rim projects inside the rim)."""
 
 
 def _boundary_midpoints(inside: np.ndarray, blocked: np.ndarray) -> np.ndarray:
@@ -496,10 +499,16 @@ def _fit_standing(
         return NoModel("the carved profile is empty (the mask does not look like a vessel standing on the bench)",
                        "not_on_plane")
     heights_k, radii_k = heights[:end].copy(), r[:end].copy()
-    if end < len(r):  # close the top where the radius ran out
+    rim = _rim_index(r[:end], stage.samp.dist2(f)[:, :end], is_in, len(iv), len(ov), cfg)
+    foot = -cam_h * up + E.T @ f
+    if rim is not None and _top_blocked(sil, intrinsics, foot) > 0.2:
+        rim = None  # the top is behind another object or past the border: the mask's top is not the rim's
+    if rim is not None:
+        heights_k, radii_k = heights_k[: rim + 1], radii_k[: rim + 1]
+        notes.append(f"flat top at {heights_k[-1] * 1e3:.0f} mm: the hull above it projects inside its rim")
+    elif end < len(r):  # close the top where the radius ran out
         heights_k = np.append(heights_k, heights[end])
         radii_k = np.append(radii_k, 0.0)
-    foot = -cam_h * up + E.T @ f
     model = RevolutionModel(axis=up, foot=foot, heights_m=heights_k, radii_m=radii_k, pose="standing")
     if model.height_m < cfg.min_height_m:
         return NoModel(f"the model is {model.height_m * 1e3:.0f} mm tall (need {cfg.min_height_m * 1e3:.0f} mm)",
@@ -515,7 +524,7 @@ def _fit_standing(
     # ---- the scale along the line of sight from the returns that agree with the model, then the top
     model, n_agree, residual, returns = scale_from_returns(model, sil, depth_m, intrinsics, cfg)
     if returns is not None:
-        model, top_note = _choose_top(model, returns[0], returns[1], cfg, returns[2])
+        model, top_note = _choose_top(model, returns[0], returns[1], cfg, returns[2], at_rim=rim is not None)
         if top_note:
             notes.append(top_note)
     quality: Quality = "good" if iou >= cfg.good_iou else ("fair" if iou >= cfg.fair_iou else "poor")
@@ -524,6 +533,59 @@ def _fit_standing(
         return NoModel(f"a standing solid of revolution explains only {100 * iou:.0f}% of the mask "
                        f"(need {100 * cfg.min_iou:.0f}%)", "poor_fit")
     return model
+
+
+def _top_blocked(sil: Silhouette, K: CameraIntrinsics, foot: np.ndarray) -> float:
+    """Share of the mask's upper outline (its top quarter along the axis as the image shows it) next to a blocked
+    pixel (another object, the border zone): where it is high, the mask's top is that object's edge (or the
+    frame's), not the vessel's rim."""
+    inside = sil.inside
+    edge = inside & ~ndimage.binary_erosion(inside)
+    ev, eu = np.nonzero(edge)
+    if len(ev) == 0:
+        return 1.0
+    p0, p1 = foot, foot + 0.1 * sil.up
+    if p0[2] <= 1e-3 or p1[2] <= 1e-3:
+        return 1.0
+    d = np.array([K.fx * (p1[0] / p1[2] - p0[0] / p0[2]), K.fy * (p1[1] / p1[2] - p0[1] / p0[2])])
+    n = float(np.linalg.norm(d))
+    if n < 1e-9:  # the axis points at the camera: no image "up"
+        return 0.0
+    s_up = (eu * d[0] + ev * d[1]) / n
+    top = s_up >= s_up.max() - 0.25 * (s_up.max() - s_up.min())
+    near = ndimage.binary_dilation(sil.blocked, iterations=1)
+    return float(near[ev[top], eu[top]].mean())
+
+
+def _rim_index(
+    r: np.ndarray, d2: np.ndarray, is_in: np.ndarray, n_in_px: int, n_out_px: int, cfg: ShapeConfig
+) -> int | None:
+    """The lowest profile index at which a flat top explains the mask as well as the carved hull, or None.
+
+    Seen from above, the carve of a vessel's outline rises past its rim as a cone (the visual hull: every ray
+    over the rim passes through it), and that cone projects inside the rim's own ellipse: cutting it off leaves
+    the silhouette as it was. Lab glassware ends in a rim (open, or a flat cap), not in such a cone. ``d2`` is
+    (samples, heights) squared distances of the sample pixels' crossings from the axis, ``is_in`` which samples
+    lie in the mask; the hull cut at index k covers the samples some disk up to k covers.
+    """
+    if len(r) < 6:
+        return None
+    cov = d2 <= (r.astype(np.float32) ** 2)[None, :]
+    hit = cov.any(axis=1)
+    first = np.where(hit, cov.argmax(axis=1), len(r))
+    n_in, n_out = int(is_in.sum()), int((~is_in).sum())
+
+    def iou(k: int) -> float:
+        c = first <= k
+        inter = float(c[is_in].sum()) / max(n_in, 1) * n_in_px
+        out = float(c[~is_in].sum()) / max(n_out, 1) * n_out_px
+        return inter / (n_in_px + out)
+
+    full = iou(len(r) - 1)
+    ks = np.arange(len(r))
+    ok = [k for k in ks[2:] if iou(int(k)) >= full - cfg.rim_iou_tol]
+    k = int(ok[0]) if ok else len(r) - 1
+    return k if k < len(r) - 2 else None
 
 
 _Returns = tuple[np.ndarray, np.ndarray, "tuple[np.ndarray, ...] | None"]
@@ -581,24 +643,29 @@ def scale_from_returns(
 def _choose_top(
     model: RevolutionModel, raw: np.ndarray, rays: np.ndarray, cfg: ShapeConfig,
     hits: tuple[np.ndarray, ...] | None = None,
+    at_rim: bool = False,
 ) -> tuple[RevolutionModel, str | None]:
-    """Closed hull or open vessel: which top the depth returns support.
+    """Closed or open top: which one the depth returns support.
 
-    Seen from above, one view cannot tell a vessel's flat rim from the cone of the visual hull standing on it
-    (the cone projects inside the silhouette). An open vessel shows its inside through the rim; a closed one
-    its cap. Each hypothesis — the carved hull, or the profile cut at a rim height near where its final
-    descent starts and left open — is rendered on the sampled returns; the one with the most returns within
-    ``agree_m`` wins, the hull keeping ties (it is the larger solid: the safe obstacle).
+    An open vessel shows its inside through the rim; a closed one (a cap, a lid, a glass upside down) its top.
+    When the profile was already cut at its rim (``at_rim``, :func:`_rim_index`), the open vessel of that
+    profile is the one alternative. Else (a top the flat-top cut could not place: the silhouette's top is
+    occluded or cut by the border) the alternatives are the profile cut at heights near where its final
+    descent starts, left open. Each is rendered on the sampled returns; the one with the most returns within
+    ``agree_m`` wins, the closed solid keeping ties (it is the larger solid: the safe obstacle).
     """
     h, r = model.heights_m, model.radii_m
     if len(h) < 6 or r.max() <= 0:
         return model, None
-    # the top's final descent: the last height where the radius is still most of the body's
-    body = model.body_radius_m
-    high = np.flatnonzero(r >= 0.85 * body)
-    if high.size == 0 or high[-1] >= len(h) - 2:
-        return model, None  # no descent to explain (a straight cut-off top)
-    k0 = int(high[-1])
+    if at_rim:
+        k0 = len(h) - 1
+    else:
+        # the top's final descent: the last height where the radius is still most of the body's
+        body = model.body_radius_m
+        high = np.flatnonzero(r >= 0.85 * body)
+        if high.size == 0 or high[-1] >= len(h) - 2:
+            return model, None  # no descent to explain (a straight cut-off top)
+        k0 = int(high[-1])
 
     # one ray cast for every hypothesis (the one that fixed the scale, when given)
     seg_t, t_bottom, t_top = model.segment_hits(rays) if hits is None else hits
@@ -608,7 +675,7 @@ def _choose_top(
 
     hull_n = n_agree(np.minimum(np.minimum(seg_t.min(axis=1), t_bottom), t_top))
     best, best_n = model, hull_n
-    for k in range(max(k0 - 2, 2), min(k0 + 4, len(h) - 1)):
+    for k in ([k0] if at_rim else range(max(k0 - 2, 2), min(k0 + 4, len(h) - 1))):
         # open at height h[k]: the frusta below it and the bottom disk, no top disk
         n = n_agree(np.minimum(seg_t[:, :k].min(axis=1), t_bottom))
         if n > best_n:

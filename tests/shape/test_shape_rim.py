@@ -1,0 +1,72 @@
+"""The top of a standing model: cut at the rim (the visual hull's cone above it projects inside the rim), open
+or closed as the returns say, and left alone when the top is hidden."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_shape_revolution import K_D435, bench_view, standing
+from test_shape_verify import bench_depth
+
+from transgrasp.shape import ShapeConfig, fit_object_model
+
+R, H = 0.03, 0.12
+
+
+@pytest.fixture(scope="module", params=[40.0, 60.0])
+def scene(request):
+    up, plane, centre = bench_view(request.param, 0.45)
+    closed = standing(up, centre, [0.0, H], [R, R])
+    return up, plane, closed
+
+
+def _bench_and(model, plane, returns_inside: bool) -> np.ndarray:
+    """The bench everywhere, and inside the model's silhouette its own rendered depth (or nothing)."""
+    d, _ = model.render(K_D435)
+    bench = bench_depth(plane)
+    inside = np.where(returns_inside, d, 0.0)
+    return np.where(d > 0, inside, bench).astype(np.float32), d > 0
+
+
+def test_a_closed_cylinder_seen_from_above_is_cut_at_its_rim(scene):
+    # the mask alone (no returns on the glass): the carve rises past the rim as a cone (at 40 deg pitch ~20 mm,
+    # the old models' 106-117 mm for Tracebot's 101 mm body); cut at the rim, the model's height is the
+    # cylinder's within two height steps
+    up, plane, closed = scene
+    depth, mask = _bench_and(closed, plane, returns_inside=False)
+    model = fit_object_model(mask, K_D435, plane, depth_m=depth, cfg=ShapeConfig())
+    assert model.pose == "standing"
+    assert abs(model.height_m - H) <= 2 * ShapeConfig().height_step_m + 1e-9, model.height_m
+    assert any("flat top" in n for n in model.notes)
+    # the cut leaves the silhouette as it was: the model still explains the mask
+    assert model.iou >= 0.95
+
+
+def test_the_returns_choose_an_open_or_a_closed_top(scene):
+    up, plane, closed = scene
+    opened = standing(up, closed.foot, [0.0, H], [R, R])
+    opened = type(opened)(axis=opened.axis, foot=opened.foot, heights_m=opened.heights_m, radii_m=opened.radii_m,
+                          open_top=True)
+    for truth, want_open in ((closed, False), (opened, True)):
+        depth, _ = _bench_and(truth, plane, returns_inside=True)
+        mask = closed.render(K_D435)[0] > 0  # (the same silhouette: the rim's ellipse is inside it)
+        model = fit_object_model(mask, K_D435, plane, depth_m=depth, cfg=ShapeConfig())
+        assert model.open_top == want_open, (want_open, model.notes)
+        assert abs(model.height_m - H) <= 2 * ShapeConfig().height_step_m + 1e-9
+
+
+def test_a_top_hidden_behind_another_object_is_not_cut(scene):
+    # a nearer object hides the cylinder's upper third: the mask's top is the occluder's edge, not the rim, so
+    # the model is not cut there (the vessel may go on behind it)
+    up, plane, closed = scene
+    depth, mask = _bench_and(closed, plane, returns_inside=False)
+    vv = np.flatnonzero(mask.any(axis=1))
+    cut = vv[0] + (vv[-1] - vv[0]) // 3
+    occluder = np.zeros_like(mask)
+    occluder[: cut, :] = mask[: cut, :]
+    occluder[: cut, :] |= np.roll(mask[: cut, :], 15, axis=1) | np.roll(mask[: cut, :], -15, axis=1)
+    seen = mask & ~occluder
+    model = fit_object_model(seen, K_D435, plane, depth_m=depth, occluders=occluder, cfg=ShapeConfig())
+    assert not any("flat top" in n for n in model.notes), model.notes
+    # what is seen of it is still explained
+    assert model.height_m > 0.5 * H
