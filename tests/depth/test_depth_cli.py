@@ -62,3 +62,26 @@ def test_eval_depth_cli_bad_data_is_a_clear_error(tmp_path, capsys):
     code = main(["eval", "depth", "--data", str(tmp_path / "nowhere"), "--out", str(tmp_path / "x.json")])
     assert code == 2
     assert "error" in capsys.readouterr().err
+
+
+def test_eval_depth_per_object_rows(tmp_path, capsys):
+    import csv
+
+    data = tmp_path / "data"
+    _write_dataset(data, n=2)
+    out, rows_csv = tmp_path / "eval.json", tmp_path / "objects.csv"
+    assert main(["eval", "depth", "--data", str(data), "--out", str(out), "--per-object", str(rows_csv)]) == 0
+    results = json.loads(out.read_text())
+    rows = list(csv.DictReader(rows_csv.open()))
+    methods = {r["method"] for r in rows}
+    assert methods == set(results)  # one object per image, every method
+    assert len(rows) == 2 * len(methods)
+    # the rows pool to the table's RMSE here: one object per image, and the mask is the whole region
+    for m in methods:
+        mine = [r for r in rows if r["method"] == m]
+        per_image = [float(r["rmse_m"]) for r in mine if r["rmse_m"]]
+        if m == "raw" or not per_image:
+            continue  # (raw leaves holes the table counts differently)
+        assert abs(np.mean(per_image) - results[m]["rmse"]) < 0.02 * results[m]["rmse"] + 1e-4
+    printed = capsys.readouterr().out
+    assert "share %" in printed and "bias mm" in printed  # the worst-objects table

@@ -109,3 +109,28 @@ def test_normal_errors_from_depth_of_a_tilted_plane() -> None:
     holes = flat.copy()
     holes[:, :16] = 0.0  # no GT on the left half: only the right half is scored
     assert normal_errors_from_depth(tilted, holes, intr)["n_pixels"] == 24 * 16
+
+
+def test_object_rows_hand_values() -> None:
+    from transgrasp.evaluation.depth import object_rows
+
+    gt = np.full((4, 6), 1.0, np.float32)
+    gt[0, 0] = 0.0  # no ground truth: not counted
+    pred = gt.copy()
+    a = np.zeros((4, 6), bool)
+    a[:, :3] = True
+    b = np.zeros((4, 6), bool)
+    b[:, 3:] = True
+    pred[a] += 0.01  # 1 cm too far on object a
+    pred[b] -= 0.03  # 3 cm too near on object b ...
+    pred[0, 5] = 0.0  # ... and one of its pixels left missing
+    empty = np.zeros_like(a)
+    rows = object_rows("m", "s1", pred, gt, np.stack([a, b, empty]), ["beaker", "flask"])
+    assert [r["object"] for r in rows] == [0, 1]  # the empty mask has no row
+    ra, rb = rows
+    assert ra["name"] == "beaker" and ra["n_pixels"] == 11 and ra["missing"] == 0.0
+    np.testing.assert_allclose([ra["rmse_m"], ra["mae_m"], ra["bias_m"]], [0.01, 0.01, 0.01], atol=1e-6)
+    np.testing.assert_allclose(ra["sse_m2"], 11 * 0.01**2, rtol=1e-4)
+    assert rb["n_pixels"] == 12 and abs(rb["missing"] - 1 / 12) < 1e-9
+    np.testing.assert_allclose([rb["rmse_m"], rb["bias_m"]], [0.03, -0.03], atol=1e-6)
+    np.testing.assert_allclose(rb["sse_m2"], 11 * 0.03**2, rtol=1e-4)

@@ -32,7 +32,7 @@ def test_a_closed_cylinder_seen_from_above_is_cut_at_its_rim(scene):
     # the mask alone (no returns on the glass): the carve rises past the rim as a cone (at 40 deg pitch ~20 mm,
     # the old models' 106-117 mm for Tracebot's 101 mm body); cut at the rim, the model's height is the
     # cylinder's within two height steps
-    up, plane, closed = scene
+    _, plane, closed = scene
     depth, mask = _bench_and(closed, plane, returns_inside=False)
     model = fit_object_model(mask, K_D435, plane, depth_m=depth, cfg=ShapeConfig())
     assert model.pose == "standing"
@@ -58,7 +58,7 @@ def test_the_returns_choose_an_open_or_a_closed_top(scene):
 def test_a_top_hidden_behind_another_object_is_not_cut(scene):
     # a nearer object hides the cylinder's upper third: the mask's top is the occluder's edge, not the rim, so
     # the model is not cut there (the vessel may go on behind it)
-    up, plane, closed = scene
+    _, plane, closed = scene
     depth, mask = _bench_and(closed, plane, returns_inside=False)
     vv = np.flatnonzero(mask.any(axis=1))
     cut = vv[0] + (vv[-1] - vv[0]) // 3

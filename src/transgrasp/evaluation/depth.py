@@ -17,7 +17,7 @@ import numpy as np
 
 from transgrasp.core.errors import InputError
 
-__all__ = ["METRIC_KEYS", "RAW", "evaluate_methods", "format_table"]
+__all__ = ["METRIC_KEYS", "RAW", "evaluate_methods", "format_table", "object_rows"]
 
 #: Keys of each method's entry (metres, percent, degrees), as ``transgrasp eval depth`` writes them.
 METRIC_KEYS = ("rmse", "mae", "rel", "d105", "d110", "d125", "normal_mean_deg", "normal_median_deg")
@@ -33,6 +33,7 @@ def evaluate_methods(
     *,
     resize_to: tuple[int, int] | None = None,
     progress: Callable[[int], None] | None = None,
+    per_object: list[dict[str, Any]] | None = None,
 ) -> dict[str, dict[str, float]]:
     """Depth and normal errors of each method inside the transparent masks.
 
@@ -42,6 +43,8 @@ def evaluate_methods(
         methods: name -> completer; ``None`` means the raw sensor depth.
         resize_to: evaluate depth errors at ``(width, height)`` (e.g. ClearGrasp's 256x144).
         progress: called with 1 after each sample.
+        per_object: when a list, one row per method, sample and transparent object is appended to it (see
+            :func:`object_rows`): which objects carry a method's error.
 
     Returns:
         ``{method: {rmse, mae, rel, d105, d110, d125, normal_mean_deg, normal_median_deg, normal_11_25,
@@ -80,6 +83,9 @@ def evaluate_methods(
                 pred = fn(s.rgb, s.depth_raw_m, edge, obj_masks)
             preds[name].append(pred)
             normals[name].append(normal_errors_from_depth(pred, gt_normals, s.intrinsics, region))
+            if per_object is not None:
+                names = np.asarray(s.label_names, dtype=object)[s.transparent] if len(s.masks) else []
+                per_object.extend(object_rows(name, str(s.sample_id), pred, s.depth_gt_m, obj_masks, list(names)))
         gts.append(s.depth_gt_m)
         masks.append(region)
         if progress:
@@ -96,6 +102,33 @@ def evaluate_methods(
         entry["n_images"] = float(d.get("n_images", len(gts)))
         out[name] = entry
     return out
+
+
+def object_rows(
+    method: str, sample_id: str, pred: np.ndarray, gt: np.ndarray, masks: np.ndarray, names: list[str],
+) -> list[dict[str, Any]]:
+    """One row per object mask: ``method, sample, object`` (index among the sample's transparent objects),
+    ``name``, ``n_pixels`` (with ground truth), ``rmse_m``, ``mae_m``, ``bias_m`` (median of prediction minus
+    truth: positive = too far), ``missing`` (share of its pixels the method left at 0), ``sse_m2`` (its sum of
+    squared errors over the predicted pixels, to rank objects by their share of a frame's error). Metres, at
+    full resolution; objects with no ground-truth pixel are left out."""
+    rows = []
+    for k, m in enumerate(np.asarray(masks, dtype=bool)):
+        sel = m & (gt > 0)
+        n = int(sel.sum())
+        if n == 0:
+            continue
+        p, g = pred[sel], gt[sel]
+        ok = p > 0
+        e = (p[ok] - g[ok]).astype(np.float64)
+        rows.append({
+            "method": method, "sample": sample_id, "object": k, "name": names[k] if k < len(names) else "",
+            "n_pixels": n, "rmse_m": float(np.sqrt(np.mean(e * e))) if len(e) else None,
+            "mae_m": float(np.mean(np.abs(e))) if len(e) else None,
+            "bias_m": float(np.median(e)) if len(e) else None, "missing": float(1.0 - ok.mean()),
+            "sse_m2": float(np.sum(e * e)),
+        })
+    return rows
 
 
 def format_table(results: Mapping[str, Mapping[str, float]], title: str = "Depth completion inside transparent masks"):
