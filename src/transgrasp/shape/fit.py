@@ -23,6 +23,11 @@ the camera known, the silhouette alone fixes the object in metres:
   glass lie mostly *behind* the surface (the sensor sees through), so the scale is a low percentile of
   ``raw / model`` depth — the front of the agreeing set — and is bounded (the bench already fixes it to a
   few millimetres).
+* **A hidden foot.** Where the mask's bottom edge lies against a nearer object (or the image border), the bench
+  no longer fixes the distance: the foot comes from the lowest *visible* outline, whose rays meet the bench too far
+  back, and the model comes out too far and too big. Returns on glass lie on or behind the surface, never in front
+  of it, so such a model is brought toward the camera (scaled about it) until few returns lie in front of it — no
+  nearer than its extension down to the bench stays hidden behind the occluder — and continued down to the bench.
 
 References: the silhouette of a surface of revolution fixes its profile up to the pose (Wong,
 Mendonça & Cipolla 2004; Colombo, Del Bimbo & Pernici 2005); here the support plane supplies the pose.
@@ -134,6 +139,17 @@ class ShapeConfig:
     box_iou_margin: float = 0.03
     """The box must beat the solid of revolution's IoU by this (a box explains a cylinder seen from low to 0.98,
     a solid of revolution the same cylinder to 0.99)."""
+    hidden_foot_free_percentile: float = 5.0
+    """A standing model whose foot is hidden (its front on the bench falls behind another object's mask or past the
+    image border) is not fixed along the line of sight by the bench: its foot comes from the lowest *visible*
+    outline, whose rays meet the bench too far back, so the model comes out too far and too big. Depth returns on
+    glass lie on or behind its surface, never in front: such a model is brought toward the camera (scaled about it,
+    which keeps its silhouette, and extended down to the bench behind the occluder) until no more than this
+    percentage of the returns on it lie in front of it by more than ``agree_m``. Measured on synthetic clutter
+    (heldout_c, true masks, raw depth): the feet of 3 hidden-foot vessels 39-114 mm too far had 12-54% of their
+    returns in front. 0: off."""
+    hidden_foot_min_scale: float = 0.5
+    """... by at most this factor of its distance (the nearest the silhouette alone allows is the occluder's top)."""
 
 
 def _boundary_midpoints(inside: np.ndarray, blocked: np.ndarray) -> np.ndarray:
@@ -263,6 +279,8 @@ class Silhouette:
     E: np.ndarray
     notes: list[str]
     width_px: float
+    occluders: np.ndarray | None = None
+    """(H, W) bool, the other objects' masks in the whole image (None: none given)."""
 
     def centre_inside(self, p: np.ndarray, K: CameraIntrinsics) -> np.ndarray:
         """(N,) whether points ``p`` (N, 3) project into the mask, a blocked pixel or past the image border."""
@@ -339,7 +357,8 @@ def prepare_silhouette(
     out_uv = np.column_stack([ou, ov]).astype(float) + offset
 
     return Silhouette(inside=inside, blocked=blocked, x0=x0, y0=y0, x1=x1, y1=y1, ring_uv=ring_uv, in_uv=in_uv,
-                      out_uv=out_uv, up=up, cam_h=cam_h, E=E, notes=notes, width_px=float(np.ptp(iu)) + 1)
+                      out_uv=out_uv, up=up, cam_h=cam_h, E=E, notes=notes, width_px=float(np.ptp(iu)) + 1,
+                      occluders=None if occluders is None else np.asarray(occluders, bool))
 
 
 def fit_standing_revolution(
@@ -512,18 +531,155 @@ def _fit_standing(
     outside_cov = float(c[~is_in].sum()) / max(stage.n_out, 1) * len(ov)
     iou = inter / (len(iv) + outside_cov)
 
+    # ---- a hidden foot does not fix the distance: the returns in front of the model bound it (see ShapeConfig)
+    hidden = _foot_hidden(model, sil, intrinsics, cfg)
+    if hidden:
+        model, hidden_note = _bring_forward(model, sil, depth_m, intrinsics, cfg)
+        notes.append(hidden_note)
     # ---- the scale along the line of sight from the returns that agree with the model, then the top
     model, n_agree, residual, returns = scale_from_returns(model, sil, depth_m, intrinsics, cfg)
     if returns is not None:
         model, top_note = _choose_top(model, returns[0], returns[1], cfg, returns[2])
         if top_note:
             notes.append(top_note)
+    if hidden:
+        model = _extend_to_bench(model, sil)
     quality: Quality = "good" if iou >= cfg.good_iou else ("fair" if iou >= cfg.fair_iou else "poor")
     model = replace(model, iou=float(iou), n_agree=n_agree, residual_m=residual, quality=quality, notes=tuple(notes))
     if iou < cfg.min_iou:
         return NoModel(f"a standing solid of revolution explains only {100 * iou:.0f}% of the mask "
                        f"(need {100 * cfg.min_iou:.0f}%)", "poor_fit")
     return model
+
+
+def _project(p: np.ndarray, K: CameraIntrinsics) -> np.ndarray:
+    """(N, 2) pixel coordinates ``(u, v)`` of camera-frame points ``p`` (N, 3) in front of the camera."""
+    z = np.maximum(p[:, 2], 1e-6)
+    return np.column_stack([K.fx * p[:, 0] / z + K.cx, K.fy * p[:, 1] / z + K.cy])
+
+
+def _hidden_px(sil: Silhouette, uv: np.ndarray, K: CameraIntrinsics, cfg: ShapeConfig,
+               mask_too: bool = False) -> np.ndarray:
+    """(N,) whether pixels ``uv`` (N, 2) lie behind another object (within ``occluder_px`` of its mask, in the
+    whole image), past the image border, or (``mask_too``) in the mask."""
+    u, v = np.rint(uv[:, 0]).astype(int), np.rint(uv[:, 1]).astype(int)
+    res = (u < 0) | (u >= K.width) | (v < 0) | (v >= K.height)
+    cu, cv = u - sil.x0, v - sil.y0
+    in_crop = ~res & (cu >= 0) & (cu < sil.blocked.shape[1]) & (cv >= 0) & (cv < sil.blocked.shape[0])
+    zone = (sil.blocked | sil.inside) if mask_too else sil.blocked
+    res[in_crop] = zone[cv[in_crop], cu[in_crop]]
+    rest = np.flatnonzero(~res & ~in_crop)
+    if rest.size and sil.occluders is not None:  # past the crop: the other masks, grown by occluder_px
+        b = cfg.occluder_px
+        du, dv = np.meshgrid(np.arange(-b, b + 1), np.arange(-b, b + 1))
+        uu = np.clip(u[rest, None] + du.ravel()[None, :], 0, K.width - 1)
+        vv = np.clip(v[rest, None] + dv.ravel()[None, :], 0, K.height - 1)
+        res[rest] = sil.occluders[vv, uu].any(axis=1)
+    return res
+
+
+def _foot_arc(model: RevolutionModel, up: np.ndarray, radius_m: float, n: int = 9) -> np.ndarray | None:
+    """(n, 3) points on the front of the circle of ``radius_m`` about the foot (within 60° of the camera's side),
+    or None when the camera stands over the foot."""
+    foot = model.foot
+    toward = -(foot - (foot @ up) * up)
+    if np.linalg.norm(toward) < 1e-6:
+        return None
+    toward /= np.linalg.norm(toward)
+    side = np.cross(up, toward)
+    th = np.radians(np.linspace(-60.0, 60.0, n))
+    return foot + radius_m * (np.cos(th)[:, None] * toward + np.sin(th)[:, None] * side)
+
+
+def _foot_hidden(model: RevolutionModel, sil: Silhouette, K: CameraIntrinsics, cfg: ShapeConfig) -> bool:
+    """Whether the model's foot is not seen: most of the mask's bottom edge (the lowest pixel of each column) lies
+    against another object or the image border, or just beyond the model's projected front arc on the bench (2 px
+    out, away from the model) most pixels are another object's, past the border or still the mask's (the mask
+    goes on below the model's foot)."""
+    inside, blocked = sil.inside, sil.blocked
+    cols = np.flatnonzero(inside.any(axis=0))
+    if cols.size:
+        low = inside.shape[0] - 1 - np.argmax(inside[::-1, cols], axis=0)  # the lowest mask pixel of each column
+        below = np.zeros(cols.size, bool)
+        for k in range(1, cfg.occluder_px + 2):
+            rows = low + k
+            ok = rows < inside.shape[0]
+            below[ok] |= blocked[rows[ok], cols[ok]]
+            below[~ok] |= sil.y0 + inside.shape[0] >= K.height  # the crop ends at the image border
+        if below.mean() >= 0.5:
+            return True
+    band = model.heights_m <= cfg.foot_band_m
+    r0 = float(model.radii_m[band].max()) if band.any() else float(model.radii_m[0])
+    arc = _foot_arc(model, sil.up, r0)
+    out = _foot_arc(model, sil.up, r0 + 0.01)
+    if arc is None or out is None:
+        return False
+    uv, uv_out = _project(arc, K), _project(out, K)
+    step = uv_out - uv
+    step /= np.maximum(np.linalg.norm(step, axis=1, keepdims=True), 1e-9)
+    return bool(_hidden_px(sil, uv + 2.0 * step, K, cfg, mask_too=True).mean() >= 0.5)
+
+
+def _extend_to_bench(model: RevolutionModel, sil: Silhouette) -> RevolutionModel:
+    """A standing model whose foot floats above the bench (scaled toward the camera) continued down to it with its
+    bottom radius (the part hidden behind the occluder); unchanged otherwise."""
+    lift = float(model.foot @ sil.up + sil.cam_h)  # the foot's height above the bench
+    if lift <= 1e-4:
+        return model
+    return replace(model, foot=model.foot - lift * sil.up,
+                   heights_m=np.concatenate([[0.0], model.heights_m + lift]),
+                   radii_m=np.concatenate([[model.radii_m[0]], model.radii_m]))
+
+
+def _nearest_hidden_scale(model: RevolutionModel, sil: Silhouette, K: CameraIntrinsics, cfg: ShapeConfig) -> float:
+    """The smallest scale about the camera (down to ``hidden_foot_min_scale``, in 1% steps) at which the model's
+    extension down to the bench still lies hidden (in the mask, behind another object or past the border)."""
+    r0 = float(model.radii_m[0])
+    th = np.radians(np.arange(0.0, 360.0, 15.0))
+    E = orthonormal_pair(sil.up)
+    ring = np.cos(th)[:, None] * E[0] + np.sin(th)[:, None] * E[1]
+    best = 1.0
+    for s in np.arange(0.99, cfg.hidden_foot_min_scale - 1e-9, -0.01):
+        foot = s * model.foot
+        lift = float(foot @ sil.up + sil.cam_h)
+        hs = np.linspace(0.0, lift, 5)
+        pts = (foot[None, None, :] - (lift - hs)[:, None, None] * sil.up[None, None, :]
+               + s * r0 * ring[None, :, :]).reshape(-1, 3)
+        if _hidden_px(sil, _project(pts, K), K, cfg, mask_too=True).mean() < 0.95:
+            break
+        best = float(s)
+    return best
+
+
+def _bring_forward(
+    model: RevolutionModel, sil: Silhouette, depth_m: np.ndarray | None, K: CameraIntrinsics, cfg: ShapeConfig
+) -> tuple[RevolutionModel, str]:
+    """A hidden-foot model scaled toward the camera until few returns lie in front of it (see
+    ``ShapeConfig.hidden_foot_free_percentile``), and the note saying so."""
+    base = "the foot is hidden (behind another object or past the image border)"
+    if cfg.hidden_foot_free_percentile <= 0 or not cfg.use_depth or depth_m is None:
+        return model, f"{base}: its distance rests on the lowest visible outline"
+    d = np.asarray(depth_m, dtype=np.float32)[sil.y0:sil.y1, sil.x0:sil.x1]
+    # away from the outline: a pixel at an occluding edge may hold the occluder's depth
+    core = ndimage.binary_erosion(sil.inside, iterations=2)
+    vv, uu = np.nonzero(core & (d > 0) & np.isfinite(d))
+    pick = _sample_rows(len(vv), 2000, 4)
+    vv, uu = vv[pick], uu[pick]
+    rays = np.column_stack([(uu + sil.x0 - K.cx) / K.fx, (vv + sil.y0 - K.cy) / K.fy, np.ones(len(uu))])
+    t, _ = model.intersect(rays) if len(rays) else (np.zeros(0), np.zeros((0, 3)))
+    ok = np.isfinite(t)
+    if ok.sum() < cfg.min_agree:
+        return model, f"{base}: {int(ok.sum())} returns on it, too few to bound its distance"
+    raw = d[vv, uu].astype(np.float64)[ok]
+    s_free = float(np.percentile((raw + cfg.agree_m) / t[ok], cfg.hidden_foot_free_percentile))
+    if s_free >= 1.0:
+        return model, f"{base}: the returns lie on or behind it"
+    s = max(s_free, _nearest_hidden_scale(model, sil, K, cfg), cfg.hidden_foot_min_scale)
+    if s >= 1.0:
+        return model, (f"{base}: the returns ask it {100 * (1 - s_free):.0f}% nearer, but it would show below the "
+                       "occluder")
+    return model.scaled_about_camera(s), (f"{base}: brought {100 * (1 - s):.0f}% nearer, where no more than "
+                                          f"{cfg.hidden_foot_free_percentile:g}% of the returns lie in front of it")
 
 
 _Returns = tuple[np.ndarray, np.ndarray, "tuple[np.ndarray, ...] | None"]
