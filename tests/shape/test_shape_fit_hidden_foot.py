@@ -45,6 +45,7 @@ def test_hidden_foot_is_brought_to_where_the_returns_allow(pitch: float) -> None
     assert isinstance(blind, RevolutionModel)
     assert np.linalg.norm(blind.foot - centre) > 0.03
     assert any("foot is hidden" in n for n in blind.notes)
+    assert blind.iou > 0.9 and blind.quality == "poor"  # its distance is unchecked, however well it fits the mask
     # with the raw depth: on the bench within 3 mm of the true foot, the right width, the whole height
     fit = fit_standing_revolution(mask, K, plane, occluders=occ, depth_m=raw)
     assert isinstance(fit, RevolutionModel)
@@ -53,6 +54,7 @@ def test_hidden_foot_is_brought_to_where_the_returns_allow(pitch: float) -> None
     assert abs(fit.radius_at(0.09) - 0.02) < 1.5e-3
     assert fit.height_m > 0.115  # extended down to the bench behind the occluder
     assert fit.scale < 0.95
+    assert fit.quality == "good"
     # the same through the user's entry point
     best = fit_object_model(mask, K, plane, occluders=occ, depth_m=raw)
     assert isinstance(best, RevolutionModel) and best.pose == "standing"
@@ -67,6 +69,7 @@ def test_hidden_foot_without_returns_in_front_stays() -> None:
     fit = fit_standing_revolution(mask, K, plane, occluders=occ, depth_m=raw)
     assert isinstance(blind, RevolutionModel) and isinstance(fit, RevolutionModel)
     np.testing.assert_allclose(fit.foot, blind.foot, atol=1e-9)
+    assert fit.quality == "good"  # the returns checked it: none in front
 
 
 def test_hidden_foot_is_not_brought_nearer_than_the_occluder_hides() -> None:
@@ -79,6 +82,7 @@ def test_hidden_foot_is_not_brought_nearer_than_the_occluder_hides() -> None:
     dist = np.linalg.norm(fit.foot)
     assert dist > 0.75 * np.linalg.norm(centre)
     assert fit.scale > ShapeConfig().hidden_foot_min_scale
+    assert fit.quality == "poor"  # the returns still lie in front of it
 
 
 def test_visible_foot_is_not_moved_by_returns_in_front() -> None:

@@ -146,10 +146,12 @@ class ShapeConfig:
     glass lie on or behind its surface, never in front: such a model is brought toward the camera (scaled about it,
     which keeps its silhouette, and extended down to the bench behind the occluder) until no more than this
     percentage of the returns on it lie in front of it by more than ``agree_m``. Measured on synthetic clutter
-    (heldout_c, true masks, raw depth): the feet of 3 hidden-foot vessels 39-114 mm too far had 12-54% of their
-    returns in front. 0: off."""
+    (heldout_c, 15 samples, true masks, raw depth): of the 4 hidden-foot vessels it moved, 17-114 mm too far with
+    39-88% of their returns in front, every foot came within 3 mm of the truth. 0: off."""
     hidden_foot_min_scale: float = 0.5
-    """... by at most this factor of its distance (the nearest the silhouette alone allows is the occluder's top)."""
+    """... by at most this factor of its distance (the nearest the silhouette alone allows is the occluder's top).
+    A hidden-foot model the returns cannot place — too few of them on it (or no depth), or returns in front of it
+    that it cannot come near enough to explain — is marked ``poor`` whatever its IoU: its distance is unchecked."""
 
 
 def _boundary_midpoints(inside: np.ndarray, blocked: np.ndarray) -> np.ndarray:
@@ -533,8 +535,9 @@ def _fit_standing(
 
     # ---- a hidden foot does not fix the distance: the returns in front of the model bound it (see ShapeConfig)
     hidden = _foot_hidden(model, sil, intrinsics, cfg)
+    unplaced = False
     if hidden:
-        model, hidden_note = _bring_forward(model, sil, depth_m, intrinsics, cfg)
+        model, hidden_note, unplaced = _bring_forward(model, sil, depth_m, intrinsics, cfg)
         notes.append(hidden_note)
     # ---- the scale along the line of sight from the returns that agree with the model, then the top
     model, n_agree, residual, returns = scale_from_returns(model, sil, depth_m, intrinsics, cfg)
@@ -545,6 +548,8 @@ def _fit_standing(
     if hidden:
         model = _extend_to_bench(model, sil)
     quality: Quality = "good" if iou >= cfg.good_iou else ("fair" if iou >= cfg.fair_iou else "poor")
+    if unplaced:  # its distance is neither fixed by the bench nor checked by the returns (ShapeConfig)
+        quality = "poor"
     model = replace(model, iou=float(iou), n_agree=n_agree, residual_m=residual, quality=quality, notes=tuple(notes))
     if iou < cfg.min_iou:
         return NoModel(f"a standing solid of revolution explains only {100 * iou:.0f}% of the mask "
@@ -653,12 +658,13 @@ def _nearest_hidden_scale(model: RevolutionModel, sil: Silhouette, K: CameraIntr
 
 def _bring_forward(
     model: RevolutionModel, sil: Silhouette, depth_m: np.ndarray | None, K: CameraIntrinsics, cfg: ShapeConfig
-) -> tuple[RevolutionModel, str]:
+) -> tuple[RevolutionModel, str, bool]:
     """A hidden-foot model scaled toward the camera until few returns lie in front of it (see
-    ``ShapeConfig.hidden_foot_free_percentile``), and the note saying so."""
+    ``ShapeConfig.hidden_foot_free_percentile``), the note saying so, and whether its distance stays unplaced: too
+    few returns on it to check it, or returns in front of it that it cannot come near enough to explain."""
     base = "the foot is hidden (behind another object or past the image border)"
     if cfg.hidden_foot_free_percentile <= 0 or not cfg.use_depth or depth_m is None:
-        return model, f"{base}: its distance rests on the lowest visible outline"
+        return model, f"{base}: its distance rests on the lowest visible outline", True
     d = np.asarray(depth_m, dtype=np.float32)[sil.y0:sil.y1, sil.x0:sil.x1]
     # away from the outline: a pixel at an occluding edge may hold the occluder's depth
     core = ndimage.binary_erosion(sil.inside, iterations=2)
@@ -669,17 +675,23 @@ def _bring_forward(
     t, _ = model.intersect(rays) if len(rays) else (np.zeros(0), np.zeros((0, 3)))
     ok = np.isfinite(t)
     if ok.sum() < cfg.min_agree:
-        return model, f"{base}: {int(ok.sum())} returns on it, too few to bound its distance"
+        return model, f"{base}: {int(ok.sum())} returns on it, too few to bound its distance", True
     raw = d[vv, uu].astype(np.float64)[ok]
     s_free = float(np.percentile((raw + cfg.agree_m) / t[ok], cfg.hidden_foot_free_percentile))
     if s_free >= 1.0:
-        return model, f"{base}: the returns lie on or behind it"
+        return model, f"{base}: the returns lie on or behind it", False
     s = max(s_free, _nearest_hidden_scale(model, sil, K, cfg), cfg.hidden_foot_min_scale)
+    short = s - s_free > cfg.max_scale_change  # stopped short of where the returns ask it
     if s >= 1.0:
-        return model, (f"{base}: the returns ask it {100 * (1 - s_free):.0f}% nearer, but it would show below the "
-                       "occluder")
-    return model.scaled_about_camera(s), (f"{base}: brought {100 * (1 - s):.0f}% nearer, where no more than "
-                                          f"{cfg.hidden_foot_free_percentile:g}% of the returns lie in front of it")
+        return model, (f"{base}: the returns ask it {100 * (1 - s_free):.0f}% nearer, but nearer it would show below "
+                       "the occluder"), short
+    if short:
+        return model.scaled_about_camera(s), (f"{base}: brought {100 * (1 - s):.0f}% nearer; the returns ask "
+                                              f"{100 * (1 - s_free):.0f}%, but nearer it would show below the "
+                                              "occluder"), True
+    note = (f"{base}: brought {100 * (1 - s):.0f}% nearer, where no more than {cfg.hidden_foot_free_percentile:g}% "
+            "of the returns lie in front of it")
+    return model.scaled_about_camera(s), note, False
 
 
 _Returns = tuple[np.ndarray, np.ndarray, "tuple[np.ndarray, ...] | None"]
