@@ -93,7 +93,7 @@ def _raycast_cylinder_sample(x0: float, y0: float, radius: float, height: float,
     meta = {
         "intrinsics": {"fx": f, "fy": f, "cx": W / 2, "cy": H / 2, "width": W, "height": H},
         "T_world_cam": T_world_cam.tolist(),
-        "objects": [{"id": 1, "type": "beaker", "transparent": True, "upright": True,
+        "objects": [{"id": 1, "type": "beaker", "catalogue_name": "tube_test", "transparent": True, "upright": True,
                      "T_world_obj": T_world_obj.tolist(),
                      "dims": {"radius_m": radius, "height_m": height}, "com_obj": [0, 0, height / 2]}],
     }
@@ -115,6 +115,16 @@ def test_eval_grasp_cli_on_raycast_dataset(tmp_path: Path) -> None:
     assert res["n_objects"] == 3 and res["raw"]["n"] + res["n_refused"] == 3
     assert set(res) >= {"raw", "refined", "p_angle", "p_offset"}
     assert set(res["raw"]["angle_err_deg"]) == {"mean", "std"}
+    # one row per object, with its one-view model: standing on the table where the tube stands
+    assert len(res["objects"]) == 3
+    for row, (x0, y0) in zip(res["objects"], [(0.0, 0.0), (0.04, 0.02), (-0.03, -0.02)], strict=True):
+        assert row["name"] == "tube_test"
+        model = row["model"]
+        assert model["kind"] == "revolution" and model["pose"] == "standing"
+        _, _, meta = _raycast_cylinder_sample(x0, y0, 0.03, 0.10)
+        T_world_cam = np.asarray(meta["T_world_cam"])
+        foot_world = T_world_cam[:3, :3] @ np.asarray(model["foot_m"]) + T_world_cam[:3, 3]
+        assert np.linalg.norm(foot_world - [x0, y0, 0.0]) < 5e-3
     if res["refined"]["n"]:
         assert res["refined"]["angle_err_deg"]["mean"] < res["raw"]["angle_err_deg"]["mean"]
         assert res["refined"]["offset_mm"]["mean"] < 15.0

@@ -72,6 +72,20 @@ def ground_truth_objects(meta: dict[str, Any]) -> tuple[dict[int, GroundTruthObj
     return out, table
 
 
+def _model_row(model: Any) -> dict[str, Any] | None:
+    """The per-object row's summary of the one-view model: kind, pose, fit quality, IoU, foot, notes (or why there is
+    none); None when no model was attempted."""
+    if model is None:
+        return None
+    d = model.to_dict()
+    if d.get("model") is None:
+        return {"kind": None, "code": d.get("code"), "reason": d.get("reason")}
+    out = {"kind": d["model"], "pose": d.get("pose"), "quality": d.get("quality"), "iou": d.get("iou"),
+           "foot_m": d.get("foot_m"), "height_m": d.get("height_m"), "max_radius_m": d.get("max_radius_m"),
+           "notes": d.get("notes", [])}
+    return out
+
+
 def evaluate_grasp_quality(
     dataset: Any,
     make_pipeline: Callable[..., Any],
@@ -109,6 +123,9 @@ def evaluate_grasp_quality(
     The raw top-1 is the generator's best among its own candidates (the refiner's side sweep
     is not part of it); an object where only the sweep found candidates has no raw top-1
     (``n_without_raw``) and counts in ``refined_all`` (every refined top-1) but not in the pairs.
+    ``objects`` holds one row per evaluated object: ids, catalogue ``name`` (where the sample's meta has one),
+    the ideal mode, the one-view ``model`` (kind, pose, quality, IoU, foot, notes; or its NoModel code and
+    reason), and the raw and refined top-1 errors (None where refused).
     """
     from transgrasp.core.frame import RGBDFrame
     from transgrasp.datasets import instances_from_masks
@@ -154,6 +171,7 @@ def evaluate_grasp_quality(
         if d is None or sensor is None:
             raise InputError(f"sample {sample.sample_id} has no {depth} depth")
         gts, table = ground_truth_objects(sample.meta)
+        names = {int(o["id"]): o.get("catalogue_name") for o in sample.meta.get("objects", []) if "id" in o}
         frame = RGBDFrame(np.asarray(sample.rgb), np.asarray(sensor, np.float32), intr, nonfinite="zero")
         res = pipe(frame, instances=instances_from_masks(np.asarray(sample.masks, bool)),
                    depth_m=None if use_models else np.asarray(d, np.float32), table=table)
@@ -193,8 +211,9 @@ def evaluate_grasp_quality(
                 raw_top1 = top
             mode = "side" if gt.upright else "top"
             row: dict[str, Any] = {"sample_id": sample.sample_id, "object_id": oid, "ideal": mode,
-                                   "gt_source": gt.source,
-                                   "geometry": obj.geometry.axis_method if obj.geometry is not None else None}
+                                   "gt_source": gt.source, "name": names.get(oid),
+                                   "geometry": obj.geometry.axis_method if obj.geometry is not None else None,
+                                   "model": _model_row(obj.model)}
             for name, g in (("raw", raw_top1), ("refined", obj.choice)):
                 if isinstance(g, Refusal) or g is None:
                     row[name] = None
