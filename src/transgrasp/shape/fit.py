@@ -14,7 +14,8 @@ the camera known, the silhouette alone fixes the object in metres:
   of revolution whose image stays inside the mask. Only the mask's boundary is needed (the midpoints
   between an inside and an outside pixel, where a rendered mask's true edge lies on average), and
   boundary next to another object's mask or the image border does not carve (the object may continue
-  behind it).
+  behind it) — unless that object stands behind this one: a group of other masks whose lowest row lies above the
+  mask's lowest row has its foot farther along the bench and cannot hide it.
 * **Where it stands.** The foot is found by maximising how much of the mask the carved model covers
   (minus what it covers outside), starting from the foot circle behind the mask's nearest bench
   crossing. Sideways this is sharp (the two contours balance); along the line of sight it is weaker.
@@ -282,7 +283,7 @@ class Silhouette:
     notes: list[str]
     width_px: float
     occluders: np.ndarray | None = None
-    """(H, W) bool, the other objects' masks in the whole image (None: none given)."""
+    """(H, W) bool, the other objects' masks in the whole image that may stand in front of this one (None: none)."""
 
     def centre_inside(self, p: np.ndarray, K: CameraIntrinsics) -> np.ndarray:
         """(N,) whether points ``p`` (N, 3) project into the mask, a blocked pixel or past the image border."""
@@ -297,6 +298,28 @@ class Silhouette:
         uu, vv = u[out] + self.x0, v[out] + self.y0
         res[out] = (uu < 0) | (uu >= K.width) | (vv < 0) | (vv >= K.height)
         return res
+
+
+def _nearer_occluders(
+    occluders: np.ndarray, rows: np.ndarray, cols: np.ndarray, K: CameraIntrinsics, up: np.ndarray, cfg: ShapeConfig
+) -> np.ndarray:
+    """``occluders`` without the objects that stand behind the mask's: where the bench's up points up the image at
+    the mask, a connected group of other masks whose lowest row lies above the mask's lowest row (by more than
+    ``occluder_px``) stands farther along the bench — its foot is higher in the image — and cannot hide any of the
+    vessel, so the outline next to it is the vessel's own and carves. (A group that touches a nearer object is kept
+    whole: its lowest row is the nearer one's.)"""
+    cu = ((cols[0] + cols[-1]) / 2 - K.cx) / K.fx
+    cv = ((rows[0] + rows[-1]) / 2 - K.cy) / K.fy
+    du, dv = up[0] - cu * up[2], up[1] - cv * up[2]  # image direction of the bench's up at the mask (scaled)
+    if not (dv < 0 and abs(dv) > 2 * abs(du)) or not occluders.any():
+        return occluders
+    labels, n = ndimage.label(occluders)
+    if n == 0:
+        return occluders
+    lowest = np.asarray(ndimage.maximum(np.arange(occluders.shape[0])[:, None] * np.ones_like(labels), labels,
+                                        np.arange(1, n + 1)))
+    behind = np.flatnonzero(lowest < rows[-1] - cfg.occluder_px) + 1
+    return occluders & ~np.isin(labels, behind) if behind.size else occluders
 
 
 def prepare_silhouette(
@@ -329,6 +352,8 @@ def prepare_silhouette(
 
     # ---- crop with a margin; the blocked zone: other objects and the image border
     rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if occluders is not None:
+        occluders = _nearer_occluders(np.asarray(occluders, bool), rows, cols, intrinsics, up, cfg)
     m = cfg.occluder_px + 2
     y0, y1 = max(rows[0] - m, 0), min(rows[-1] + m + 1, H)
     x0, x1 = max(cols[0] - m, 0), min(cols[-1] + m + 1, W)
@@ -379,7 +404,8 @@ def fit_standing_revolution(
         intrinsics: the image's intrinsics.
         plane: the support plane in the camera frame (normal up, toward the camera side).
         depth_m: optional (H, W) float32 raw depth (0 = missing) whose agreeing returns set the scale.
-        occluders: optional (H, W) bool: pixels of other objects (the mask may continue behind them).
+        occluders: optional (H, W) bool: pixels of other objects (the mask may continue behind them; those that
+            stand behind it, told by their lowest row, are not taken as hiding it).
         cfg: settings.
 
     Returns:
