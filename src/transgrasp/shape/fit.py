@@ -316,10 +316,13 @@ def _nearer_occluders(
     labels, n = ndimage.label(occluders)
     if n == 0:
         return occluders
-    lowest = np.asarray(ndimage.maximum(np.arange(occluders.shape[0])[:, None] * np.ones_like(labels), labels,
-                                        np.arange(1, n + 1)))
-    behind = np.flatnonzero(lowest < rows[-1] - cfg.occluder_px) + 1
-    return occluders & ~np.isin(labels, behind) if behind.size else occluders
+    out = occluders
+    for k, box in enumerate(ndimage.find_objects(labels), start=1):
+        if box is not None and box[0].stop - 1 < rows[-1] - cfg.occluder_px:  # its lowest row is above the mask's
+            if out is occluders:
+                out = occluders.copy()
+            out[box] &= labels[box] != k
+    return out
 
 
 def prepare_silhouette(
