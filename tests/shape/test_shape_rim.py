@@ -8,6 +8,7 @@ import pytest
 from test_shape_revolution import K_D435, bench_view, standing
 from test_shape_verify import bench_depth
 
+from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.shape import ShapeConfig, fit_object_model
 
 R, H = 0.03, 0.12
@@ -55,18 +56,16 @@ def test_the_returns_choose_an_open_or_a_closed_top(scene):
         assert abs(model.height_m - H) <= 2 * ShapeConfig().height_step_m + 1e-9
 
 
-def test_a_top_hidden_behind_another_object_is_not_cut(scene):
-    # a nearer object hides the cylinder's upper third: the mask's top is the occluder's edge, not the rim, so
-    # the model is not cut there (the vessel may go on behind it)
+def test_a_top_cut_by_the_image_border_is_not_cut(scene):
+    # the frame's top edge crosses the cylinder's upper third: the mask's top is the border, not the rim, so the
+    # model is not cut there (the vessel goes on past the frame); the same frame shifted down shows the rim and is
+    # cut (either side of the rule). (A nearer object hiding only the top cannot stand on the bench in front:
+    # masks whose lowest row lies above the vessel's stand behind it and do not block its outline.)
     _, plane, closed = scene
     depth, mask = _bench_and(closed, plane, returns_inside=False)
     vv = np.flatnonzero(mask.any(axis=1))
-    cut = vv[0] + (vv[-1] - vv[0]) // 3
-    occluder = np.zeros_like(mask)
-    occluder[: cut, :] = mask[: cut, :]
-    occluder[: cut, :] |= np.roll(mask[: cut, :], 15, axis=1) | np.roll(mask[: cut, :], -15, axis=1)
-    seen = mask & ~occluder
-    model = fit_object_model(seen, K_D435, plane, depth_m=depth, occluders=occluder, cfg=ShapeConfig())
-    assert not any("flat top" in n for n in model.notes), model.notes
-    # what is seen of it is still explained
-    assert model.height_m > 0.5 * H
+    for cut, want_cut in ((vv[0] + (vv[-1] - vv[0]) // 3, False), (max(vv[0] - 20, 0), True)):
+        K = CameraIntrinsics(K_D435.fx, K_D435.fy, K_D435.cx, K_D435.cy - cut, K_D435.width, K_D435.height - cut)
+        model = fit_object_model(mask[cut:], K, plane, depth_m=depth[cut:], cfg=ShapeConfig())
+        assert any("flat top" in n for n in model.notes) == want_cut, (cut, model.notes)
+        assert model.height_m > 0.5 * H
