@@ -251,3 +251,35 @@ def test_hull_fill_row_by_row_matches_the_facet_test():
         outer = (dist <= 1.0).all(axis=1).reshape(m.shape)  # ... and nothing clearly outside is
         assert m[inner].all() and not m[~outer].any()
     assert _hull_mask(np.array([5, 6, 7]), np.array([5, 6, 7]), (20, 20)) is None  # a line has no hull
+
+
+def test_closing_and_regions_match_ndimage_filters_and_labels():
+    # the OpenCV closing and labelling against scipy's max/min filters and 4-connected labels (an independent
+    # implementation): even and odd windows, regions touching the image's borders
+    from scipy import ndimage
+
+    from transgrasp.shape.recover import _close_and_label
+
+    def canonical(labels, n):
+        # number regions by their first pixel in raster order, so two labellings of the same partition agree
+        first = {}
+        for lab in labels.ravel():
+            if lab and lab not in first:
+                first[lab] = len(first) + 1
+        assert len(first) == n
+        lut = np.zeros(labels.max() + 1, int)
+        for lab, new in first.items():
+            lut[lab] = new
+        return lut[labels]
+
+    rng = np.random.default_rng(3)
+    for _ in range(60):
+        shape = tuple(int(x) for x in rng.integers(8, 90, 2))
+        above = rng.random(shape) < rng.uniform(0.01, 0.3)
+        k = int(rng.integers(1, 16))
+        labels, n = _close_and_label(above, k)
+        closed = ndimage.minimum_filter(ndimage.maximum_filter(above.astype(np.uint8), size=k), size=k) > 0
+        ref, n_ref = ndimage.label(closed)
+        assert n == n_ref
+        np.testing.assert_array_equal(labels > 0, closed)
+        np.testing.assert_array_equal(canonical(labels, n), canonical(ref, n_ref))
