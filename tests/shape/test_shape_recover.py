@@ -237,9 +237,13 @@ def test_hull_fill_row_by_row_matches_the_facet_test():
     from transgrasp.shape.recover import _hull_mask
 
     rng = np.random.default_rng(0)
-    for _ in range(50):
-        n = int(rng.integers(3, 200))
+    for i in range(80):
+        # sparse draws, and dense ones (more pixels than 4 a row: the hull is taken of each row's extremes)
+        n = int(rng.integers(3, 200)) if i < 50 else int(rng.integers(600, 6000))
         vv, uu = rng.integers(0, 120, n), rng.integers(0, 160, n)
+        if i >= 65:  # a dense disk-like blob, not filling its box
+            keep = (vv - 60) ** 2 + (uu - 80) ** 2 < 50**2
+            vv, uu = vv[keep], uu[keep]
         m = _hull_mask(vv, uu, (130, 170))
         if m is None:  # collinear draws
             continue

@@ -157,6 +157,17 @@ def _hull_box(vv: np.ndarray, uu: np.ndarray) -> tuple[int, int, np.ndarray] | N
 
     Filled row by row: each row's span between the hull's left and right edges (a convex polygon meets a row in
     one interval), so the cost is rows x edges rather than pixels x facets."""
+    v0, v1 = int(vv.min()), int(vv.max()) + 1
+    u0, u1 = int(uu.min()), int(uu.max()) + 1
+    if len(vv) > 4 * (v1 - v0):
+        # many pixels a row: each row's leftmost and rightmost have the same hull (every other pixel of the row
+        # lies between them), and qhull's cost grows with the points (a large region: 20 ms -> 1 ms)
+        occ = np.zeros((v1 - v0, u1 - u0), bool)
+        occ[vv - v0, uu - u0] = True
+        r = np.flatnonzero(occ.any(axis=1))
+        first = occ[r].argmax(axis=1)
+        last = occ.shape[1] - 1 - occ[r, ::-1].argmax(axis=1)
+        vv, uu = np.concatenate([r, r]) + v0, np.concatenate([first, last]) + u0
     pts = np.column_stack([uu, vv]).astype(np.float64)
     try:
         hull = ConvexHull(pts)
@@ -164,7 +175,6 @@ def _hull_box(vv: np.ndarray, uu: np.ndarray) -> tuple[int, int, np.ndarray] | N
         return None
     poly = pts[hull.vertices]
     a, b = poly, np.roll(poly, -1, axis=0)
-    v0, v1 = int(vv.min()), int(vv.max()) + 1
     rows = np.arange(v0, v1, dtype=np.float64)
     lo_v, hi_v = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
     dv = b[:, 1] - a[:, 1]
@@ -182,7 +192,6 @@ def _hull_box(vv: np.ndarray, uu: np.ndarray) -> tuple[int, int, np.ndarray] | N
         if 0 <= r < len(rows):
             left[r] = min(left[r], a[k, 0], b[k, 0])
             right[r] = max(right[r], a[k, 0], b[k, 0])
-    u0, u1 = int(uu.min()), int(uu.max()) + 1
     cols = np.arange(u0, u1, dtype=np.float64)
     # half a pixel of slack so the hull's own vertices are in
     inside = (cols[None, :] >= left[:, None] - 0.5) & (cols[None, :] <= right[:, None] + 0.5)
