@@ -164,10 +164,10 @@ def _hull_box(vv: np.ndarray, uu: np.ndarray) -> tuple[int, int, np.ndarray] | N
         # lies between them), and qhull's cost grows with the points (a large region: 20 ms -> 1 ms)
         occ = np.zeros((v1 - v0, u1 - u0), bool)
         occ[vv - v0, uu - u0] = True
-        r = np.flatnonzero(occ.any(axis=1))
-        first = occ[r].argmax(axis=1)
-        last = occ.shape[1] - 1 - occ[r, ::-1].argmax(axis=1)
-        vv, uu = np.concatenate([r, r]) + v0, np.concatenate([first, last]) + u0
+        filled = np.flatnonzero(occ.any(axis=1))
+        first = occ[filled].argmax(axis=1)
+        last = occ.shape[1] - 1 - occ[filled, ::-1].argmax(axis=1)
+        vv, uu = np.concatenate([filled, filled]) + v0, np.concatenate([first, last]) + u0
     pts = np.column_stack([uu, vv]).astype(np.float64)
     try:
         hull = ConvexHull(pts)
