@@ -88,6 +88,39 @@ def test_bench_noise_recovers_a_linear_law(world):
     assert bench_noise(noisy, height_above_plane(noisy, K_D435, n, o)) == pytest.approx(c * o, rel=0.05)
 
 
+def test_height_above_plane_is_the_whole_frame_formula_bit_for_bit(world):
+    # computed a block of rows at a time: the same float32 numbers as the whole-frame expression, float64 depth too
+    n, o = plane_of(world)
+    d = world["glass"]
+    H, W = d.shape
+    nn = n / np.linalg.norm(n)
+    per_metre = ((np.arange(H) - K_D435.cy) / K_D435.fy * nn[1])[:, None] \
+        + ((np.arange(W) - K_D435.cx) / K_D435.fx * nn[0])[None, :] + nn[2]
+    for depth in (d, d.astype(np.float64)):
+        want = np.where(depth > 0, depth * per_metre.astype(np.float32) + np.float32(o), np.nan).astype(np.float32)
+        got = height_above_plane(depth, K_D435, n, o)
+        assert got.dtype == np.float32 and got.shape == d.shape
+        np.testing.assert_array_equal(got, want)
+
+
+def test_bench_noise_is_the_mad_of_every_step_th_near_return():
+    # the estimate by its definition, on whole arrays at once: the returns within the band of the plane in raster
+    # order, every (count // 50000)-th of them, the MAD of height over depth (NaN and missing returns left out)
+    rng = np.random.default_rng(4)
+    for n in (150, 70001, 333333):
+        z = rng.uniform(0.3, 1.5, n).astype(np.float32)
+        h = (rng.normal(0, 0.01, n) * z).astype(np.float32)
+        z[rng.random(n) < 0.1] = 0
+        h[z == 0] = np.nan
+        h[rng.random(n) < 0.05] = np.inf
+        near = np.isfinite(h) & (np.abs(h) < 0.03) & (z > 0)
+        step = max(1, int(near.sum()) // 50000)
+        zz, rr = z[near][::step].astype(np.float64), h[near][::step].astype(np.float64)
+        want = 1.4826 * np.median(np.abs(rr - np.median(rr)) / zz)
+        assert bench_noise(z, h) == want
+        assert bench_noise(z.reshape(-1, 1), h.reshape(-1, 1)) == want  # any shape: raster order
+
+
 def test_proposal_covers_the_silhouette_down_to_its_foot(world):
     n, o = plane_of(world)
     props = propose_from_depth(world["glass"], K_D435, n, o, None, CFG)

@@ -28,6 +28,16 @@ from transgrasp.shape.verify import VerifyConfig, catalogue_ranges
 
 __all__ = ["GlassEvidence", "Proposal", "bench_noise", "glass_evidence", "height_above_plane", "propose_from_depth"]
 
+_CHUNK = 1 << 16
+"""Elements a step of the full-frame passes works on. Fresh memory is what the passes cost: a 1280x720 float64
+temporary is 7 MB of new pages, ~3 ms of page faults on the 2-core target, about ten times its arithmetic; working
+through the frame in chunks this size keeps the temporaries small and reused."""
+
+
+def _row_blocks(H: int, W: int) -> list[slice]:
+    step = max(1, _CHUNK // max(W, 1))
+    return [slice(r, min(r + step, H)) for r in range(0, H, step)]
+
 
 @dataclass(frozen=True)
 class Proposal:
@@ -60,12 +70,15 @@ def height_above_plane(
     # n . (z * ray) + offset with ray = ((u - cx) / fx, (v - cy) / fy, 1): separable in u and v
     cu = (np.arange(W) - intrinsics.cx) / intrinsics.fx * n[0]
     cv = (np.arange(H) - intrinsics.cy) / intrinsics.fy * n[1]
-    per_metre = cv[:, None] + cu[None, :]
-    per_metre += n[2]
-    # in place: the same arithmetic as ``depth * per_metre + offset`` without the full-frame temporaries
-    h = np.multiply(depth_m, per_metre.astype(np.float32))
-    h += np.float32(plane_offset_m)
-    np.copyto(h, np.float32(np.nan), where=~(depth_m > 0))
+    h = np.empty((H, W), np.result_type(depth_m.dtype, np.float32))
+    for rows in _row_blocks(H, W):
+        # ``depth * float32(cv + cu + n_z) + offset``, a block of rows at a time (see _CHUNK)
+        per_metre = cv[rows, None] + cu[None, :]
+        per_metre += n[2]
+        out = h[rows]
+        np.multiply(depth_m[rows], per_metre.astype(np.float32), out=out)
+        out += np.float32(plane_offset_m)
+        np.copyto(out, np.float32(np.nan), where=~(depth_m[rows] > 0))
     return h.astype(np.float32, copy=False)
 
 
@@ -78,16 +91,25 @@ def bench_noise(depth_m: np.ndarray, height_m: np.ndarray, band_m: float = 0.03)
     noisier sensor or a farther bench raises the cut by itself (Tracebot D435 frames: a = 0.004, i.e. 2 mm of
     height noise at 0.5 m).
     """
+    d, hh = np.ravel(depth_m), np.ravel(height_m)
+    near = np.empty(d.shape, bool)
+    chunks = [slice(i, min(i + _CHUNK, len(d))) for i in range(0, len(d), _CHUNK)]
     with np.errstate(invalid="ignore"):
-        near = np.abs(height_m) < band_m  # False where NaN or infinite
-        near &= depth_m > 0
-    idx = np.flatnonzero(near)
-    if len(idx) < 100:
+        for c in chunks:
+            np.less(np.abs(hh[c]), band_m, out=near[c])  # False where NaN or infinite
+            near[c] &= d[c] > 0
+    count = int(np.count_nonzero(near))
+    if count < 100:
         return 0.0
-    # every step-th near return in raster order, gathered once (not two full-frame boolean selections)
-    idx = idx[:: max(1, len(idx) // 50000)]
-    z = np.ravel(depth_m)[idx].astype(np.float64)
-    r = np.ravel(height_m)[idx].astype(np.float64)
+    # every step-th near return in raster order, picked chunk by chunk (see _CHUNK)
+    step, seen, picked = max(1, count // 50000), 0, []
+    for c in chunks:
+        local = np.flatnonzero(near[c])
+        picked.append(local[(-seen) % step:: step] + c.start)
+        seen += len(local)
+    idx = np.concatenate(picked)
+    z = d[idx].astype(np.float64)
+    r = hh[idx].astype(np.float64)
     return float(1.4826 * np.median(np.abs(r - np.median(r)) / z))
 
 
@@ -237,16 +259,23 @@ def propose_from_depth(
     h = height_above_plane(depth, intrinsics, plane_normal, plane_offset_m)
     r_lo, r_hi, h_lo, h_hi = catalogue_ranges()
     noise = bench_noise(depth, h)
-    floor = np.maximum(np.float32(cfg.recover_min_height_m), np.float32(cfg.recover_noise_k * noise) * depth)
-    with np.errstate(invalid="ignore"):
-        above = (h > floor) & (h < h_hi * (1 + cfg.size_margin))
+    above = np.empty((H, W), bool)
+    h_max = h_hi * (1 + cfg.size_margin)
+    for rows in _row_blocks(H, W):
+        floor = np.maximum(np.float32(cfg.recover_min_height_m),
+                           np.float32(cfg.recover_noise_k * noise) * depth[rows])
+        with np.errstate(invalid="ignore"):
+            np.greater(h[rows], floor, out=above[rows])
+            above[rows] &= h[rows] < h_max
     if covered is not None and covered.any():
-        z_cov = float(np.median(depth[covered & (depth > 0)])) if (covered & (depth > 0)).any() else 1.0
+        c_rows, c_cols = np.flatnonzero(covered.any(axis=1)), np.flatnonzero(covered.any(axis=0))
+        c_box = np.s_[c_rows[0]:c_rows[-1] + 1, c_cols[0]:c_cols[-1] + 1]
+        seen = covered[c_box] & (depth[c_box] > 0)
+        z_cov = float(np.median(depth[c_box][seen])) if seen.any() else 1.0
         k = max(1, int(np.ceil(cfg.recover_gap_m * intrinsics.fx / max(z_cov, 0.1))))
         # dilated on the detections' bounding box only (a full-frame filter at 1280x720 costs ~10 ms)
-        rows, cols = np.flatnonzero(covered.any(axis=1)), np.flatnonzero(covered.any(axis=0))
-        v0, v1 = max(rows[0] - k, 0), min(rows[-1] + k + 1, H)
-        u0, u1 = max(cols[0] - k, 0), min(cols[-1] + k + 1, W)
+        v0, v1 = max(c_rows[0] - k, 0), min(c_rows[-1] + k + 1, H)
+        u0, u1 = max(c_cols[0] - k, 0), min(c_cols[-1] + k + 1, W)
         # cv2.dilate ignores what lies outside the image, as a maximum filter padded with zeros does
         grown = cv2.dilate(covered[v0:v1, u0:u1].astype(np.uint8), np.ones((2 * k + 1, 2 * k + 1), np.uint8))
         above[v0:v1, u0:u1] &= grown == 0
