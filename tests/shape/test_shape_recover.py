@@ -320,3 +320,67 @@ def test_closing_and_regions_match_ndimage_filters_and_labels():
         assert n == n_ref
         np.testing.assert_array_equal(labels > 0, closed)
         np.testing.assert_array_equal(canonical(labels, n), canonical(ref, n_ref))
+
+
+def _glass_evidence_by_render(model, depth_m, K, cfg, mask, occupied, plane, noise_a):
+    """The glass evidence as first written: the model rendered on the mask's box, its silhouette's rays cast again
+    for where they leave the solid, the bench's missing share with a full-frame maximum filter (a reference)."""
+    from scipy import ndimage
+
+    from transgrasp.shape.recover import GlassEvidence
+
+    box = model.project_bbox(K)
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    box = (max(box[0], cols[0]), max(box[1], rows[0]), min(box[2], cols[-1] + 1), min(box[3], rows[-1] + 1))
+    z_model, _ = model.render(K, bbox=box)
+    sil = (z_model > 0) & mask
+    inset = int(np.ceil(cfg.recover_inset_m * K.fx / max(float(np.median(z_model[sil])), 0.1)))
+    inner = ndimage.binary_erosion(sil, iterations=inset)
+    if inner.sum() >= 20:
+        sil = inner
+    raw = depth_m[sil]
+    vv, uu = np.nonzero(sil)
+    rays = np.column_stack([(uu - K.cx) / K.fx, (vv - K.cy) / K.fy, np.ones(len(uu))])
+    hits = np.column_stack(model.segment_hits(rays))
+    back = np.where(np.isfinite(hits), hits, -np.inf).max(axis=1)
+    back = np.where(np.isfinite(back), back, z_model[sil])
+    up = plane[0] / np.linalg.norm(plane[0])
+    h = (rays @ up) * raw + plane[1]
+    cut = np.maximum(cfg.recover_min_height_m, cfg.recover_noise_k * noise_a * raw)
+    behind = (raw > 0) & (raw > back + cfg.recover_see_through_m) & (np.abs(h) <= cut)
+    # the bench's share, its exclusion grown by a full-frame filter
+    z_at = float(np.median(z_model[sil]))
+    H, W = depth_m.shape
+    step = max(1, int(np.sqrt(H * W / 60000)))
+    gv, gu = (a.ravel() for a in np.mgrid[0:H:step, 0:W:step])
+    down = (gu - K.cx) / K.fx * up[0] + (gv - K.cy) / K.fy * up[1] + up[2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(down < -1e-9, -plane[1] / down, np.inf)
+    k = max(1, int(np.ceil(cfg.recover_gap_m * K.fx / max(z_at, 0.1))))
+    grown = ndimage.maximum_filter((occupied | sil).astype(np.uint8), size=2 * k + 1) > 0
+    sel = (np.abs(t - z_at) <= 0.1) & ~grown[gv, gu]
+    d = depth_m[gv[sel], gu[sel]]
+    on = (d <= 0) | (np.abs(d - t[sel]) <= cfg.bench_tol_m)
+    base = float((d[on] <= 0).mean()) if on.sum() >= 50 else 0.0
+    return GlassEvidence(int(sil.sum()), float((raw <= 0).mean()), float(behind.mean()), base)
+
+
+def test_glass_evidence_casts_once_what_the_render_and_a_second_cast_give(world):
+    # the box-only single cast against the render-based reference, number for number: a proposal-like mask (the
+    # silhouette grown, its top cut off), another object occupying the bench beside it, glass and seen-through
+    from scipy import ndimage
+
+    n, o = plane_of(world)
+    sil = world["sil"]
+    mask = ndimage.binary_dilation(sil, iterations=6)
+    rows = np.flatnonzero(mask.any(axis=1))
+    mask[: rows[0] + 15] = False
+    occupied = np.zeros_like(sil)
+    occupied[rows[0]: rows[0] + 60, 50:120] = True
+    through = np.where(sil, world["bench"], world["opaque"]).astype(np.float32)
+    for depth in (world["glass"], through):
+        got = glass_evidence(world["model"], depth, K_D435, CFG, mask=mask, occupied=occupied, plane=(n, o),
+                             noise_a=0.004)
+        want = _glass_evidence_by_render(world["model"], depth, K_D435, CFG, mask, occupied, (n, o), 0.004)
+        assert got == want and got.n > 1000 and got.bench_missing > 0
+    assert got.behind > 0.3  # the seen-through frame: its rays end on the bench behind

@@ -133,7 +133,14 @@ def bench_missing_share(
     sel = np.abs(t - at_depth_m) <= band_m
     if exclude is not None and exclude.any():
         k = max(1, int(np.ceil(cfg.recover_gap_m * intrinsics.fx / max(at_depth_m, 0.1))))
-        grown = ndimage.maximum_filter(exclude.astype(np.uint8), size=2 * k + 1).astype(bool)
+        # grown on exclude's box only, by cv2.dilate (as ndimage's maximum filter: what lies outside the image
+        # does not count; a full-frame filter at 1280x720 costs ~4 ms)
+        rows, cols = np.flatnonzero(exclude.any(axis=1)), np.flatnonzero(exclude.any(axis=0))
+        v0, v1 = max(int(rows[0]) - k, 0), min(int(rows[-1]) + k + 1, H)
+        u0, u1 = max(int(cols[0]) - k, 0), min(int(cols[-1]) + k + 1, W)
+        grown = np.zeros((H, W), bool)
+        grown[v0:v1, u0:u1] = cv2.dilate(exclude[v0:v1, u0:u1].astype(np.uint8),
+                                         np.ones((2 * k + 1, 2 * k + 1), np.uint8)) > 0
         sel &= ~grown[vv, uu]
     d = depth_m[vv[sel], uu[sel]]
     # a return far off the plane there is something else standing on the bench, not the bench
@@ -378,29 +385,47 @@ def glass_evidence(
         box = (x0, y0, x1, y1) if x1 > x0 and y1 > y0 else None
     if box is None:
         return GlassEvidence(0, 0.0, 0.0, 0.0)
-    z_model, _ = model.render(intrinsics, bbox=box)
-    sil = z_model > 0
-    if mask is not None:
-        sil &= mask
+    x0, y0, x1, y1 = box
+    # one cast of the rays of the box's pixels (of the mask's alone, when given) gives both the model's front, as
+    # ``model.render`` draws it, and where each ray leaves the solid: a render and a second cast cost ~3x
+    cast = mask[y0:y1, x0:x1] if mask is not None else np.ones((y1 - y0, x1 - x0), bool)
+    cv_, cu_ = np.nonzero(cast)
+    rays = np.column_stack([(cu_ + x0 - intrinsics.cx) / intrinsics.fx, (cv_ + y0 - intrinsics.cy) / intrinsics.fy,
+                            np.ones(len(cu_))])
+    # a ray's hits do not depend on the others cast with it; in chunks, the solver's (rays x frusta) temporaries
+    # stay small and each chunk spans only its own rays' band of frusta (~2x faster at 15k rays)
+    parts = [model.segment_hits(rays[i:i + 4096]) for i in range(0, max(len(rays), 1), 4096)]
+    seg_t, t_bottom, t_top = (np.concatenate([q[m] for q in parts]) for m in range(3))
+    # the nearest hit (RevolutionModel.intersect: an open top has no top disk), as float32 like the render
+    front = np.minimum(t_bottom, np.full_like(t_top, np.inf) if model.open_top else t_top)
+    if seg_t.shape[1]:
+        front = np.minimum(front, seg_t.min(axis=1))
+    z_cast = np.where(np.isfinite(front), front, 0.0).astype(np.float32)
+    at = np.full(cast.shape, -1, np.int64)  # which cast ray each pixel of the box is
+    at[cv_, cu_] = np.arange(len(cu_))
+    sil = np.zeros(cast.shape, bool)  # the silhouette (inside the mask) on the box: nothing of it lies outside
+    sil[cv_, cu_] = z_cast > 0
     if not sil.any():
         return GlassEvidence(0, 0.0, 0.0, 0.0)
     # judged inside: the outermost ``recover_inset_m`` of a silhouette is where a model a pixel too wide sees the
     # bench past an opaque object (a thin pipette is mostly border)
-    inset = int(np.ceil(cfg.recover_inset_m * intrinsics.fx / max(float(np.median(z_model[sil])), 0.1)))
+    inset = int(np.ceil(cfg.recover_inset_m * intrinsics.fx / max(float(np.median(z_cast[at[sil]])), 0.1)))
     if inset > 0:
+        # on the box, as on the whole frame: outside it the silhouette is empty, as the erosion's border is
         inner = ndimage.binary_erosion(sil, iterations=inset)
         if inner.sum() >= 20:
             sil = inner
     n = int(sil.sum())
-    raw = depth_m[sil]
+    sv, su = np.nonzero(sil)
+    j = at[sv, su]
+    vv, uu = sv + y0, su + x0
+    raw = depth_m[vv, uu]
     missing = raw <= 0
-    vv, uu = np.nonzero(sil)
     rays = np.column_stack([(uu - intrinsics.cx) / intrinsics.fx, (vv - intrinsics.cy) / intrinsics.fy,
                             np.ones(len(uu))])
-    seg_t, t_bottom, t_top = model.segment_hits(rays)
-    hits = np.column_stack([seg_t, t_bottom, t_top])
+    hits = np.column_stack([seg_t[j], t_bottom[j], t_top[j]])
     back = np.where(np.isfinite(hits), hits, -np.inf).max(axis=1)  # where each ray leaves the solid
-    back = np.where(np.isfinite(back), back, z_model[sil])
+    back = np.where(np.isfinite(back), back, z_cast[j])
     behind = ~missing & (raw > back + cfg.recover_see_through_m)
     if plane is not None:
         # seen through to the bench behind it: a return beyond the back that is not on the bench is something
@@ -411,6 +436,9 @@ def glass_evidence(
         # the bench as the proposals see it: below their cut (the lowest centimetre of an object is not the bench)
         cut = np.maximum(cfg.recover_min_height_m, cfg.recover_noise_k * noise_a * raw)
         behind &= np.abs(h) <= cut
-    base = bench_missing_share(depth_m, intrinsics, plane, float(np.median(z_model[sil])), occupied | sil
-                               if occupied is not None else sil, cfg) if plane is not None else 0.0
+    if plane is None:
+        return GlassEvidence(n, float(missing.mean()), float(behind.mean()), 0.0)
+    exclude = np.zeros(depth_m.shape, bool) if occupied is None else occupied.copy()
+    exclude[y0:y1, x0:x1] |= sil
+    base = bench_missing_share(depth_m, intrinsics, plane, float(np.median(z_cast[j])), exclude, cfg)
     return GlassEvidence(n, float(missing.mean()), float(behind.mean()), base)
