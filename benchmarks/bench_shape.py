@@ -12,6 +12,7 @@ Targets: fitting <= 50 ms per object, ``grasp`` <= 1.0 s at 1280x720 on 2 cores.
 
 from __future__ import annotations
 
+import os
 import statistics
 import time
 from pathlib import Path
@@ -99,6 +100,7 @@ def consistency_stage(frames, net) -> dict[str, object]:  # type: ignore[no-unty
     from transgrasp.shape.verify import precheck_mask
 
     cfg = net.config
+    load_before = os.getloadavg()[0]  # the 2-core target is shared: a loaded machine inflates every figure
     no_recover = replace(cfg.verify, recover=False)
     pre_ms, stage_ms, stage_rec_ms, rec_ms, prop_ms, n_det, n_pre = [], [], [], [], [], 0, 0
     for i in range(len(frames)):
@@ -138,7 +140,8 @@ def consistency_stage(frames, net) -> dict[str, object]:  # type: ignore[no-unty
             "stage_ms_per_detection": _stats(stage_ms),
             "stage_with_recovery_ms_per_detection": _stats(stage_rec_ms),
             "recovery_ms_per_frame": _stats(rec_ms), "proposals_ms_per_frame": _stats(prop_ms),
-            "target_ms_per_detection": 30}
+            "target_ms_per_detection": 30,
+            "load_average_1min": {"before": round(load_before, 2), "after": round(os.getloadavg()[0], 2)}}
 
 
 def main() -> None:

@@ -29,9 +29,9 @@ from transgrasp.shape.verify import VerifyConfig, catalogue_ranges
 __all__ = ["GlassEvidence", "Proposal", "bench_noise", "glass_evidence", "height_above_plane", "propose_from_depth"]
 
 _CHUNK = 1 << 16
-"""Elements a step of the full-frame passes works on. Fresh memory is what the passes cost: a 1280x720 float64
-temporary is 7 MB of new pages, ~3 ms of page faults on the 2-core target, about ten times its arithmetic; working
-through the frame in chunks this size keeps the temporaries small and reused."""
+"""Elements a step of the full-frame passes works on. A full-frame temporary costs more than its arithmetic when
+the allocator hands it fresh pages (1280x720 float64 is 7 MB: the height map took 9 ms so, 2 ms reusing memory);
+in chunks this size the temporaries stay small and are reused."""
 
 
 def _row_blocks(H: int, W: int) -> list[slice]:
@@ -394,13 +394,19 @@ def glass_evidence(
                             np.ones(len(cu_))])
     # a ray's hits do not depend on the others cast with it; in chunks, the solver's (rays x frusta) temporaries
     # stay small and each chunk spans only its own rays' band of frusta (~2x faster at 15k rays)
-    parts = [model.segment_hits(rays[i:i + 4096]) for i in range(0, max(len(rays), 1), 4096)]
-    seg_t, t_bottom, t_top = (np.concatenate([q[m] for q in parts]) for m in range(3))
-    # the nearest hit (RevolutionModel.intersect: an open top has no top disk), as float32 like the render
-    front = np.minimum(t_bottom, np.full_like(t_top, np.inf) if model.open_top else t_top)
-    if seg_t.shape[1]:
-        front = np.minimum(front, seg_t.min(axis=1))
-    z_cast = np.where(np.isfinite(front), front, 0.0).astype(np.float32)
+    front, back = np.empty(len(rays)), np.empty(len(rays))
+    for i in range(0, len(rays), 4096):
+        seg_t, t_bottom, t_top = model.segment_hits(rays[i:i + 4096])
+        # the nearest hit (RevolutionModel.intersect: an open top has no top disk) ...
+        near = np.minimum(t_bottom, np.full_like(t_top, np.inf) if model.open_top else t_top)
+        # ... and where the ray leaves the solid: its farthest hit of any piece (-inf: none)
+        far = np.maximum(np.where(np.isfinite(t_bottom), t_bottom, -np.inf),
+                         np.where(np.isfinite(t_top), t_top, -np.inf))
+        if seg_t.shape[1]:
+            near = np.minimum(near, seg_t.min(axis=1))
+            far = np.maximum(far, np.where(np.isfinite(seg_t), seg_t, -np.inf).max(axis=1))
+        front[i:i + 4096], back[i:i + 4096] = near, far
+    z_cast = np.where(np.isfinite(front), front, 0.0).astype(np.float32)  # the model's depth, as rendered
     at = np.full(cast.shape, -1, np.int64)  # which cast ray each pixel of the box is
     at[cv_, cu_] = np.arange(len(cu_))
     sil = np.zeros(cast.shape, bool)  # the silhouette (inside the mask) on the box: nothing of it lies outside
@@ -423,10 +429,8 @@ def glass_evidence(
     missing = raw <= 0
     rays = np.column_stack([(uu - intrinsics.cx) / intrinsics.fx, (vv - intrinsics.cy) / intrinsics.fy,
                             np.ones(len(uu))])
-    hits = np.column_stack([seg_t[j], t_bottom[j], t_top[j]])
-    back = np.where(np.isfinite(hits), hits, -np.inf).max(axis=1)  # where each ray leaves the solid
-    back = np.where(np.isfinite(back), back, z_cast[j])
-    behind = ~missing & (raw > back + cfg.recover_see_through_m)
+    back_sil = np.where(np.isfinite(back[j]), back[j], z_cast[j])
+    behind = ~missing & (raw > back_sil + cfg.recover_see_through_m)
     if plane is not None:
         # seen through to the bench behind it: a return beyond the back that is not on the bench is something
         # else behind the model (a wall a misplaced model stands in front of), not evidence of glass
