@@ -138,10 +138,9 @@ def bench_missing_share(
         rows, cols = np.flatnonzero(exclude.any(axis=1)), np.flatnonzero(exclude.any(axis=0))
         v0, v1 = max(int(rows[0]) - k, 0), min(int(rows[-1]) + k + 1, H)
         u0, u1 = max(int(cols[0]) - k, 0), min(int(cols[-1]) + k + 1, W)
-        grown = np.zeros((H, W), bool)
-        grown[v0:v1, u0:u1] = cv2.dilate(exclude[v0:v1, u0:u1].astype(np.uint8),
-                                         np.ones((2 * k + 1, 2 * k + 1), np.uint8)) > 0
-        sel &= ~grown[vv, uu]
+        grown = cv2.dilate(exclude[v0:v1, u0:u1].astype(np.uint8), np.ones((2 * k + 1, 2 * k + 1), np.uint8))
+        inside = (vv >= v0) & (vv < v1) & (uu >= u0) & (uu < u1)  # the samples it can reach
+        sel[inside] &= grown[vv[inside] - v0, uu[inside] - u0] == 0
     d = depth_m[vv[sel], uu[sel]]
     # a return far off the plane there is something else standing on the bench, not the bench
     on = (d <= 0) | (np.abs(d - t[sel]) <= max(cfg.bench_tol_m, 0.0))
