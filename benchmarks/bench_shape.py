@@ -6,7 +6,8 @@
   one-view models, no plan — what ``transgrasp grasp`` runs after reading the files.
 * ``consistency_stage``: the stage on the detector's masks (issue 16), ms per detection: the mask-only
   pre-check alone, and the whole stage (pre-check, fits of what survives it, merges, checks) without and with
-  the recovery from the depth; the recovery's cost per frame (proposals alone, and proposals + their fits).
+  the recovery from the depth; the recovery's cost per frame (proposals alone, and proposals + their fits), and
+  the machine's 1-minute load average before and after (the 2-core target is shared: load inflates every figure).
 Targets: fitting <= 50 ms per object, ``grasp`` <= 1.0 s at 1280x720 on 2 cores.
 """
 
