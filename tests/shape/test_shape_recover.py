@@ -88,6 +88,39 @@ def test_bench_noise_recovers_a_linear_law(world):
     assert bench_noise(noisy, height_above_plane(noisy, K_D435, n, o)) == pytest.approx(c * o, rel=0.05)
 
 
+def test_height_above_plane_is_the_whole_frame_formula_bit_for_bit(world):
+    # computed a block of rows at a time: the same float32 numbers as the whole-frame expression, float64 depth too
+    n, o = plane_of(world)
+    d = world["glass"]
+    H, W = d.shape
+    nn = n / np.linalg.norm(n)
+    per_metre = ((np.arange(H) - K_D435.cy) / K_D435.fy * nn[1])[:, None] \
+        + ((np.arange(W) - K_D435.cx) / K_D435.fx * nn[0])[None, :] + nn[2]
+    for depth in (d, d.astype(np.float64)):
+        want = np.where(depth > 0, depth * per_metre.astype(np.float32) + np.float32(o), np.nan).astype(np.float32)
+        got = height_above_plane(depth, K_D435, n, o)
+        assert got.dtype == np.float32 and got.shape == d.shape
+        np.testing.assert_array_equal(got, want)
+
+
+def test_bench_noise_is_the_mad_of_every_step_th_near_return():
+    # the estimate by its definition, on whole arrays at once: the returns within the band of the plane in raster
+    # order, every (count // 50000)-th of them, the MAD of height over depth (NaN and missing returns left out)
+    rng = np.random.default_rng(4)
+    for n in (150, 70001, 333333):
+        z = rng.uniform(0.3, 1.5, n).astype(np.float32)
+        h = (rng.normal(0, 0.01, n) * z).astype(np.float32)
+        z[rng.random(n) < 0.1] = 0
+        h[z == 0] = np.nan
+        h[rng.random(n) < 0.05] = np.inf
+        near = np.isfinite(h) & (np.abs(h) < 0.03) & (z > 0)
+        step = max(1, int(near.sum()) // 50000)
+        zz, rr = z[near][::step].astype(np.float64), h[near][::step].astype(np.float64)
+        want = 1.4826 * np.median(np.abs(rr - np.median(rr)) / zz)
+        assert bench_noise(z, h) == want
+        assert bench_noise(z.reshape(-1, 1), h.reshape(-1, 1)) == want  # any shape: raster order
+
+
 def test_proposal_covers_the_silhouette_down_to_its_foot(world):
     n, o = plane_of(world)
     props = propose_from_depth(world["glass"], K_D435, n, o, None, CFG)
@@ -237,9 +270,13 @@ def test_hull_fill_row_by_row_matches_the_facet_test():
     from transgrasp.shape.recover import _hull_mask
 
     rng = np.random.default_rng(0)
-    for _ in range(50):
-        n = int(rng.integers(3, 200))
+    for i in range(80):
+        # sparse draws, and dense ones (more pixels than 4 a row: the hull is taken of each row's extremes)
+        n = int(rng.integers(3, 200)) if i < 50 else int(rng.integers(600, 6000))
         vv, uu = rng.integers(0, 120, n), rng.integers(0, 160, n)
+        if i >= 65:  # a dense disk-like blob, not filling its box
+            keep = (vv - 60) ** 2 + (uu - 80) ** 2 < 50**2
+            vv, uu = vv[keep], uu[keep]
         m = _hull_mask(vv, uu, (130, 170))
         if m is None:  # collinear draws
             continue
@@ -251,3 +288,99 @@ def test_hull_fill_row_by_row_matches_the_facet_test():
         outer = (dist <= 1.0).all(axis=1).reshape(m.shape)  # ... and nothing clearly outside is
         assert m[inner].all() and not m[~outer].any()
     assert _hull_mask(np.array([5, 6, 7]), np.array([5, 6, 7]), (20, 20)) is None  # a line has no hull
+
+
+def test_closing_and_regions_match_ndimage_filters_and_labels():
+    # the OpenCV closing and labelling against scipy's max/min filters and 4-connected labels (an independent
+    # implementation): even and odd windows, regions touching the image's borders
+    from scipy import ndimage
+
+    from transgrasp.shape.recover import _close_and_label
+
+    def canonical(labels, n):
+        # number regions by their first pixel in raster order, so two labellings of the same partition agree
+        first = {}
+        for lab in labels.ravel():
+            if lab and lab not in first:
+                first[lab] = len(first) + 1
+        assert len(first) == n
+        lut = np.zeros(labels.max() + 1, int)
+        for lab, new in first.items():
+            lut[lab] = new
+        return lut[labels]
+
+    rng = np.random.default_rng(3)
+    for _ in range(60):
+        shape = tuple(int(x) for x in rng.integers(8, 90, 2))
+        above = rng.random(shape) < rng.uniform(0.01, 0.3)
+        k = int(rng.integers(1, 16))
+        labels, n = _close_and_label(above, k)
+        closed = ndimage.minimum_filter(ndimage.maximum_filter(above.astype(np.uint8), size=k), size=k) > 0
+        ref, n_ref = ndimage.label(closed)
+        assert n == n_ref
+        np.testing.assert_array_equal(labels > 0, closed)
+        np.testing.assert_array_equal(canonical(labels, n), canonical(ref, n_ref))
+
+
+def _glass_evidence_by_render(model, depth_m, K, cfg, mask, occupied, plane, noise_a):
+    """The glass evidence as first written: the model rendered on the mask's box, its silhouette's rays cast again
+    for where they leave the solid, the bench's missing share with a full-frame maximum filter (a reference)."""
+    from scipy import ndimage
+
+    from transgrasp.shape.recover import GlassEvidence
+
+    box = model.project_bbox(K)
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    box = (max(box[0], cols[0]), max(box[1], rows[0]), min(box[2], cols[-1] + 1), min(box[3], rows[-1] + 1))
+    z_model, _ = model.render(K, bbox=box)
+    sil = (z_model > 0) & mask
+    inset = int(np.ceil(cfg.recover_inset_m * K.fx / max(float(np.median(z_model[sil])), 0.1)))
+    inner = ndimage.binary_erosion(sil, iterations=inset)
+    if inner.sum() >= 20:
+        sil = inner
+    raw = depth_m[sil]
+    vv, uu = np.nonzero(sil)
+    rays = np.column_stack([(uu - K.cx) / K.fx, (vv - K.cy) / K.fy, np.ones(len(uu))])
+    hits = np.column_stack(model.segment_hits(rays))
+    back = np.where(np.isfinite(hits), hits, -np.inf).max(axis=1)
+    back = np.where(np.isfinite(back), back, z_model[sil])
+    up = plane[0] / np.linalg.norm(plane[0])
+    h = (rays @ up) * raw + plane[1]
+    cut = np.maximum(cfg.recover_min_height_m, cfg.recover_noise_k * noise_a * raw)
+    behind = (raw > 0) & (raw > back + cfg.recover_see_through_m) & (np.abs(h) <= cut)
+    # the bench's share, its exclusion grown by a full-frame filter
+    z_at = float(np.median(z_model[sil]))
+    H, W = depth_m.shape
+    step = max(1, int(np.sqrt(H * W / 60000)))
+    gv, gu = (a.ravel() for a in np.mgrid[0:H:step, 0:W:step])
+    down = (gu - K.cx) / K.fx * up[0] + (gv - K.cy) / K.fy * up[1] + up[2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(down < -1e-9, -plane[1] / down, np.inf)
+    k = max(1, int(np.ceil(cfg.recover_gap_m * K.fx / max(z_at, 0.1))))
+    grown = ndimage.maximum_filter((occupied | sil).astype(np.uint8), size=2 * k + 1) > 0
+    sel = (np.abs(t - z_at) <= 0.1) & ~grown[gv, gu]
+    d = depth_m[gv[sel], gu[sel]]
+    on = (d <= 0) | (np.abs(d - t[sel]) <= cfg.bench_tol_m)
+    base = float((d[on] <= 0).mean()) if on.sum() >= 50 else 0.0
+    return GlassEvidence(int(sil.sum()), float((raw <= 0).mean()), float(behind.mean()), base)
+
+
+def test_glass_evidence_casts_once_what_the_render_and_a_second_cast_give(world):
+    # the box-only single cast against the render-based reference, number for number: a proposal-like mask (the
+    # silhouette grown, its top cut off), another object occupying the bench beside it, glass and seen-through
+    from scipy import ndimage
+
+    n, o = plane_of(world)
+    sil = world["sil"]
+    mask = ndimage.binary_dilation(sil, iterations=6)
+    rows = np.flatnonzero(mask.any(axis=1))
+    mask[: rows[0] + 15] = False
+    occupied = np.zeros_like(sil)
+    occupied[rows[0]: rows[0] + 60, 50:120] = True
+    through = np.where(sil, world["bench"], world["opaque"]).astype(np.float32)
+    for depth in (world["glass"], through):
+        got = glass_evidence(world["model"], depth, K_D435, CFG, mask=mask, occupied=occupied, plane=(n, o),
+                             noise_a=0.004)
+        want = _glass_evidence_by_render(world["model"], depth, K_D435, CFG, mask, occupied, (n, o), 0.004)
+        assert got == want and got.n > 1000 and got.bench_missing > 0
+    assert got.behind > 0.3  # the seen-through frame: its rays end on the bench behind
