@@ -527,15 +527,17 @@ class Pipeline:
         # every mask's occluders are the other masks; merging fragments leaves the union of all masks as it is
         occupied = np.asarray(inst.masks.any(axis=0), dtype=bool)
 
-        def fit(mask: np.ndarray, occupied: np.ndarray = occupied) -> ObjectModel | NoModel:
-            others = occupied & ~mask
-            return fit_object_model(mask, frame.intrinsics, table, depth_m=frame.depth_m,
-                                    occluders=others if others.any() else None, cfg=cfg.shape)
-
         active = self._verify_active(None)
         if active and target is not None:
             notes.append("a target was named: the consistency stage kept every detection as it is")
             active = False
+        # the detector's masks may be pieces of one vessel: a touching one above is no object behind it
+        shape_cfg = replace(cfg.shape, behind_free=False) if active else cfg.shape
+
+        def fit(mask: np.ndarray, occupied: np.ndarray = occupied) -> ObjectModel | NoModel:
+            others = occupied & ~mask
+            return fit_object_model(mask, frame.intrinsics, table, depth_m=frame.depth_m,
+                                    occluders=others if others.any() else None, cfg=shape_cfg)
         if not active or (len(inst) == 0 and not cfg.verify.recover):
             for obj in objects:
                 obj.model = fit(inst.masks[obj.index])

@@ -59,3 +59,42 @@ def test_only_the_objects_behind_are_dropped_from_the_occluders() -> None:
     rolled = np.array([up[1], -up[0], up[2]])
     rows, cols = np.flatnonzero(front_mask.any(axis=1)), np.flatnonzero(front_mask.any(axis=0))
     np.testing.assert_array_equal(_nearer_occluders(back_mask, rows, cols, K, rolled, cfg), back_mask)
+
+
+def test_behind_free_off_keeps_every_other_mask_blocking() -> None:
+    # the consistency stage's setting for the detector's masks (a touching detection above may be a piece of the
+    # same vessel): the mask above blocks the outline again, so the top is not carved against it
+    plane, _centre, front_mask, back_mask = _pair(30.0)
+    on = fit_standing_revolution(front_mask, K, plane, occluders=back_mask)
+    off = fit_standing_revolution(front_mask, K, plane, occluders=back_mask, cfg=ShapeConfig(behind_free=False))
+    assert isinstance(on, RevolutionModel) and isinstance(off, RevolutionModel)
+    assert off.height_m > on.height_m + 4e-3  # (8 mm taller at 30°: its top grown into the other mask)
+
+
+def test_the_pipeline_stage_fits_the_detectors_masks_with_behind_free_off(monkeypatch) -> None:
+    from test_shape_verify import bench_depth
+
+    import transgrasp.pipeline as pipeline_module
+    from transgrasp.core.frame import RGBDFrame
+    from transgrasp.datasets import instances_from_masks
+    from transgrasp.pipeline import Pipeline, PipelineConfig
+    from transgrasp.shape.verify import VerifyConfig
+
+    plane, _centre, front_mask, back_mask = _pair(30.0)
+    seen: list[bool] = []
+    real_fit = pipeline_module.fit_object_model
+
+    def spy(*a, **kw):
+        seen.append(kw["cfg"].behind_free)
+        return real_fit(*a, **kw)
+
+    monkeypatch.setattr(pipeline_module, "fit_object_model", spy)
+
+    depth = bench_depth(plane, K)
+    frame = RGBDFrame(np.zeros((K.height, K.width, 3), np.uint8), depth, K)
+    masks = np.stack([front_mask, back_mask])
+    for mode, want in (("on", False), ("off", True)):
+        seen.clear()
+        pipe = Pipeline(PipelineConfig(segmentation="given", plan=False, verify=VerifyConfig(mode=mode, recover=False)))
+        pipe(frame, instances=instances_from_masks(masks), table=plane)
+        assert seen and set(seen) == {want}, (mode, seen)

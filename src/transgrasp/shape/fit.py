@@ -156,6 +156,12 @@ class ShapeConfig:
     """... by at most this factor of its distance (the nearest the silhouette alone allows is the occluder's top).
     A hidden-foot model the returns cannot place — too few of them on it (or no depth), or returns in front of it
     that it cannot come near enough to explain — is marked ``poor`` whatever its IoU: its distance is unchecked."""
+    behind_free: bool = True
+    """Other masks that stand behind the vessel (their connected group's lowest row above its own, where the bench's
+    up points up the image) do not block its outline: the outline next to them is its own and carves. Right for
+    distinct objects (the caller's masks); the consistency stage turns it off for the detector's masks, where a
+    touching detection above may be a piece of the same vessel (on held-out synthetic clutter it cost the stage 3
+    of 74 vessels and added 4 fragments)."""
 
 
 def _boundary_midpoints(inside: np.ndarray, blocked: np.ndarray) -> np.ndarray:
@@ -359,7 +365,8 @@ def prepare_silhouette(
     # ---- crop with a margin; the blocked zone: other objects and the image border
     rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
     if occluders is not None:
-        occluders = _nearer_occluders(np.asarray(occluders, bool), rows, cols, intrinsics, up, cfg)
+        occluders = _nearer_occluders(np.asarray(occluders, bool), rows, cols, intrinsics, up, cfg) \
+            if cfg.behind_free else np.asarray(occluders, bool)
     m = cfg.occluder_px + 2
     y0, y1 = max(rows[0] - m, 0), min(rows[-1] + m + 1, H)
     x0, x1 = max(cols[0] - m, 0), min(cols[-1] + m + 1, W)
