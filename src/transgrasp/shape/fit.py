@@ -641,17 +641,12 @@ def _rim_index(
     hit = cov.any(axis=1)
     first = np.where(hit, cov.argmax(axis=1), len(r))
     n_in, n_out = int(is_in.sum()), int((~is_in).sum())
-
-    def iou(k: int) -> float:
-        c = first <= k
-        inter = float(c[is_in].sum()) / max(n_in, 1) * n_in_px
-        out = float(c[~is_in].sum()) / max(n_out, 1) * n_out_px
-        return inter / (n_in_px + out)
-
-    full = iou(len(r) - 1)
-    ks = np.arange(len(r))
-    ok = [k for k in ks[2:] if iou(int(k)) >= full - cfg.rim_iou_tol]
-    k = int(ok[0]) if ok else len(r) - 1
+    # samples covered by the hull cut at each k: those whose first covering disk is at or below k
+    inter = np.cumsum(np.bincount(first[is_in], minlength=len(r) + 1)[: len(r)]) / max(n_in, 1) * n_in_px
+    out = np.cumsum(np.bincount(first[~is_in], minlength=len(r) + 1)[: len(r)]) / max(n_out, 1) * n_out_px
+    iou = inter / (n_in_px + out)
+    ok = np.flatnonzero(iou[2:] >= iou[-1] - cfg.rim_iou_tol) + 2
+    k = int(ok[0]) if ok.size else len(r) - 1
     return k if k < len(r) - 2 else None
 
 
