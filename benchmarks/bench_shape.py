@@ -103,6 +103,7 @@ def consistency_stage(frames, net) -> dict[str, object]:  # type: ignore[no-unty
     cfg = net.config
     load_before = os.getloadavg()[0]  # the 2-core target is shared: a loaded machine inflates every figure
     no_recover = replace(cfg.verify, recover=False)
+    stage_shape = replace(cfg.shape, behind_free=False)  # as the pipeline's stage fits the detector's masks
     pre_ms, stage_ms, stage_rec_ms, rec_ms, prop_ms, n_det, n_pre = [], [], [], [], [], 0, 0
     for i in range(len(frames)):
         fr = frames[i].frame
@@ -116,7 +117,7 @@ def consistency_stage(frames, net) -> dict[str, object]:  # type: ignore[no-unty
         def fit(mask: np.ndarray, occupied: np.ndarray, fr=fr, table=table):  # type: ignore[no-untyped-def]
             others = occupied & ~mask
             return fit_object_model(mask, fr.intrinsics, table, depth_m=fr.depth_m,
-                                    occluders=others if others.any() else None, cfg=cfg.shape)
+                                    occluders=others if others.any() else None, cfg=stage_shape)
 
         for m in inst.masks:
             t0 = time.perf_counter()

@@ -158,3 +158,23 @@ def test_bench_around_the_foot_threshold_either_side(scene):
         assert (res is None) == ok, (share, res)
         if not ok:
             assert res[0] == "not_on_bench" and "foot" in res[1]
+
+
+def test_the_pre_checks_distance_transform_is_scipys_exact_one() -> None:
+    # the pre-check's ring around a mask comes from OpenCV's precise Euclidean transform (a third of scipy's time):
+    # it must be scipy's distance_transform_edt to float32 rounding, blobs touching the border included
+    from scipy import ndimage
+
+    from transgrasp.core.io import cv2
+
+    cv = cv2()
+    rng = np.random.default_rng(11)
+    for _ in range(6):
+        m = np.zeros((90, 120), bool)
+        for _ in range(3):
+            v, u = rng.integers(0, 90), rng.integers(0, 120)
+            m[max(v - 12, 0):v + 9, max(u - 7, 0):u + 15] = True
+        m &= rng.random(m.shape) > 0.05
+        want = ndimage.distance_transform_edt(~m)
+        got = cv.distanceTransform((~m).astype(np.uint8), cv.DIST_L2, cv.DIST_MASK_PRECISE)
+        np.testing.assert_allclose(got, want, atol=1e-4)

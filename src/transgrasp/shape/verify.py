@@ -26,9 +26,9 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy import ndimage
 
 from transgrasp.core.camera import CameraIntrinsics
+from transgrasp.core.io import cv2 as _cv2
 from transgrasp.shape.model import NoModel, ObjectModel, orthonormal_pair
 
 __all__ = ["MaskExtent", "VerifyConfig", "catalogue_ranges", "check_model", "mask_extent", "precheck_mask",
@@ -288,7 +288,10 @@ def precheck_mask(
     v0, v1 = max(0, box[0] - pad), min(mask.shape[0], box[1] + pad)
     u0, u1 = max(0, box[2] - pad), min(mask.shape[1], box[3] + pad)
     sub = mask[v0:v1, u0:u1]
-    gap = ndimage.distance_transform_edt(~sub)  # one pass, where repeated dilation by ~20 px costs ~50 ms
+    # one pass, where repeated dilation by ~20 px costs ~50 ms; OpenCV's exact (DIST_MASK_PRECISE) Euclidean transform
+    # gives scipy's distance_transform_edt to float32 rounding in a third of its time (the pre-check's largest cost)
+    cv = _cv2()
+    gap = cv.distanceTransform((~sub).astype(np.uint8), cv.DIST_L2, cv.DIST_MASK_PRECISE)
     ring = (gap > 2) & (gap <= ring_px + 2)
     if occupied is not None:
         ring &= ~occupied[v0:v1, u0:u1]
