@@ -69,3 +69,16 @@ def test_a_top_cut_by_the_image_border_is_not_cut(scene):
         model = fit_object_model(mask[cut:], K, plane, depth_m=depth[cut:], cfg=ShapeConfig())
         assert any("flat top" in n for n in model.notes) == want_cut, (cut, model.notes)
         assert model.height_m > 0.5 * H
+
+
+def test_the_blocked_share_of_the_upper_outline_threshold_either_side(scene):
+    # the border-cut frame of the test above: its upper outline lies all along the border zone (share ~1), so the cut
+    # is refused at the default 0.2 and taken when the threshold allows every share
+    _, plane, closed = scene
+    depth, mask = _bench_and(closed, plane, returns_inside=False)
+    vv = np.flatnonzero(mask.any(axis=1))
+    cut = vv[0] + (vv[-1] - vv[0]) // 3
+    K = CameraIntrinsics(K_D435.fx, K_D435.fy, K_D435.cx, K_D435.cy - cut, K_D435.width, K_D435.height - cut)
+    for limit, want_cut in ((ShapeConfig().rim_max_blocked, False), (1.0, True)):
+        model = fit_object_model(mask[cut:], K, plane, depth_m=depth[cut:], cfg=ShapeConfig(rim_max_blocked=limit))
+        assert any("flat top" in n for n in model.notes) == want_cut, (limit, model.notes)

@@ -143,6 +143,9 @@ class ShapeConfig:
     rim_iou_tol: float = 0.005
     """A standing model's top is cut at the lowest height where a flat top explains the mask within this IoU of
     the carved hull (the hull's cone above a rim projects inside the rim)."""
+    rim_max_blocked: float = 0.2
+    """... but not where more than this share of the mask's upper outline (its top quarter along the axis in the image)
+    lies next to a blocked pixel (a nearer object, the image border): that top is theirs, not the vessel's rim."""
     hidden_foot_free_percentile: float = 5.0
     """A standing model whose foot is hidden (its front on the bench falls behind another object's mask or past the
     image border) is not fixed along the line of sight by the bench: its foot comes from the lowest *visible*
@@ -558,7 +561,7 @@ def _fit_standing(
     heights_k, radii_k = heights[:end].copy(), r[:end].copy()
     rim = _rim_index(r[:end], stage.samp.dist2(f)[:, :end], is_in, len(iv), len(ov), cfg)
     foot = -cam_h * up + E.T @ f
-    if rim is not None and _top_blocked(sil, intrinsics, foot) > 0.2:
+    if rim is not None and _top_blocked(sil, intrinsics, foot) > cfg.rim_max_blocked:
         rim = None  # the top is behind another object or past the border: the mask's top is not the rim's
     if rim is not None:
         heights_k, radii_k = heights_k[: rim + 1], radii_k[: rim + 1]
