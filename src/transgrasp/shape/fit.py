@@ -37,6 +37,7 @@ Mendonça & Cipolla 2004; Colombo, Del Bimbo & Pernici 2005); here the support p
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Literal, Protocol, TypeVar
 
 import numpy as np
@@ -294,6 +295,11 @@ class Silhouette:
     occluders: np.ndarray | None = None
     """(H, W) bool, the other objects' masks in the whole image that may stand in front of this one (None: none)."""
 
+    @cached_property
+    def _zone(self) -> np.ndarray:
+        """``inside | blocked``, formed once (the fits test a few hundred axis points against it per mask)."""
+        return self.inside | self.blocked
+
     def centre_inside(self, p: np.ndarray, K: CameraIntrinsics) -> np.ndarray:
         """(N,) whether points ``p`` (N, 3) project into the mask, a blocked pixel or past the image border."""
         z = p[:, 2]
@@ -302,7 +308,7 @@ class Silhouette:
         v = np.rint(K.fy * p[:, 1] / np.where(ok, z, 1) + K.cy).astype(int) - self.y0
         ok &= (u >= 0) & (u < self.inside.shape[1]) & (v >= 0) & (v < self.inside.shape[0])
         res = np.zeros(len(p), bool)
-        res[ok] = (self.inside | self.blocked)[v[ok], u[ok]]
+        res[ok] = self._zone[v[ok], u[ok]]
         out = ~ok & (z > 1e-3)  # outside the crop: only the image border can hide the object
         uu, vv = u[out] + self.x0, v[out] + self.y0
         res[out] = (uu < 0) | (uu >= K.width) | (vv < 0) | (vv >= K.height)

@@ -34,18 +34,39 @@ def _rays(uv: np.ndarray, K: CameraIntrinsics) -> np.ndarray:
     return np.column_stack([(uv[:, 0] - K.cx) / K.fx, (uv[:, 1] - K.cy) / K.fy, np.ones(len(uv))])
 
 
-def _closest(rays: np.ndarray, p0: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+class _Rays:
+    """A fixed set of rays with the per-ray constants of :func:`_closest` computed once (the search calls it with
+    the same rays ~50 times per fit): ``|ray|²`` and contiguous coordinate columns."""
+
+    def __init__(self, rays: np.ndarray):
+        self.rays = rays
+        self.dd = np.einsum("ij,ij->i", rays, rays)
+        self.x, self.y, self.z = (np.ascontiguousarray(rays[:, j]) for j in range(3))
+
+    def __len__(self) -> int:
+        return len(self.rays)
+
+
+def _closest(rays: _Rays, p0: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Axial position ``s`` and distance of each ray's closest approach to the line ``p0 + s a`` (``a`` unit)."""
-    dd = np.einsum("ij,ij->i", rays, rays)
-    b = rays @ a
-    dp = rays @ p0
+    b = rays.rays @ a
+    dp = rays.rays @ p0
     ap = float(a @ p0)
-    den = np.maximum(dd - b * b, 1e-12)
+    den = np.maximum(rays.dd - b * b, 1e-12)
     t = (dp - b * ap) / den
     t = np.maximum(t, 0.0)  # behind the camera is not on the ray
     s = t * b - ap
-    q = t[:, None] * rays - p0[None, :] - s[:, None] * a[None, :]
-    return s, np.linalg.norm(q, axis=1)
+    # the offset t·ray − p0 − s·a per coordinate and its length: the same operations, in the same order, as
+    # forming the (N, 3) offsets and np.linalg.norm(axis=1), without the (N, 3) temporaries
+    qx = t * rays.x - p0[0] - s * a[0]
+    qy = t * rays.y - p0[1] - s * a[1]
+    qz = t * rays.z - p0[2] - s * a[2]
+    qx *= qx
+    qy *= qy
+    qz *= qz
+    qx += qy
+    qx += qz
+    return s, np.sqrt(qx, out=qx)
 
 
 def fit_lying_revolution(
@@ -74,10 +95,10 @@ def _fit_lying(
 ) -> RevolutionModel | NoModel:
     """:func:`fit_lying_revolution` on a prepared mask (whose ``notes`` it appends to)."""
     up, cam_h, E = sil.up, sil.cam_h, sil.E
-    ring = _rays(sil.ring_uv, intrinsics)
+    ring = _Rays(_rays(sil.ring_uv, intrinsics))
     si = _sample_rows(len(sil.in_uv), cfg.coverage_samples // 2, 1)
     so = _sample_rows(len(sil.out_uv), cfg.coverage_samples // 2, 2)
-    samp = _rays(np.concatenate([sil.in_uv[si], sil.out_uv[so]]), intrinsics)
+    samp = _Rays(_rays(np.concatenate([sil.in_uv[si], sil.out_uv[so]]), intrinsics))
     n_in = len(si)
     step = cfg.height_step_m
 
@@ -103,11 +124,22 @@ def _fit_lying(
         p0 = -cam_h * up + E.T @ (centre + c * n2) + h * up
         return a, p0, n2
 
-    def profile(phi: float, c: float, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Bins ``s`` and carved radii, and the axis (direction, point)."""
+    # every guess's axis, profile and the samples' closest approaches, kept: the search and the steps after it come
+    # back to the same guesses (the same numbers, computed once)
+    seen: dict[tuple[float, float, float], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                                 np.ndarray]] = {}
+
+    def evaluate(phi: float, c: float, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                                           np.ndarray, np.ndarray]:
+        """Bins ``s`` and carved radii, the axis (direction, point) and the samples' closest approaches to it."""
+        key = (phi, c, h)
+        if key in seen:
+            return seen[key]
         a, p0, _ = axis_of(phi, c, h)
-        s_in, _ = _closest(samp[:n_in], p0, a)
-        lo, hi = np.percentile(s_in, [0, 100]) if len(s_in) else (0.0, 0.0)
+        s_c, d_c = _closest(samp, p0, a)
+        s_in = s_c[:n_in]
+        # the extreme samples: what np.percentile(s_in, [0, 100]) gives, without its sort
+        lo, hi = (float(s_in.min()), float(s_in.max())) if len(s_in) else (0.0, 0.0)
         # no vessel is longer than max_height_m: a longer span is cut (the size check rejects such a model)
         hi = min(hi, lo + cfg.max_height_m)
         bins = np.arange(lo - 2 * step, hi + 2 * step, step)
@@ -117,14 +149,18 @@ def _fit_lying(
         np.minimum.at(r, k, d_r)
         inside_c = sil.centre_inside(p0[None, :] + bins[:, None] * a[None, :], intrinsics)
         r = np.where(inside_c, r, 0.0)
-        return bins, r, a, p0
+        seen[key] = bins, r, a, p0, s_c, d_c
+        return seen[key]
+
+    def profile(phi: float, c: float, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Bins ``s`` and carved radii, and the axis (direction, point)."""
+        return evaluate(phi, c, h)[:4]
 
     def score(phi: float, c: float, h: float) -> float:
-        bins, r, a, p0 = profile(phi, c, h)
-        s_c, d_c = _closest(samp, p0, a)
+        bins, r, _, _, s_c, d_c = evaluate(phi, c, h)
         rc = np.interp(s_c, bins, r, left=0.0, right=0.0)
         cov = d_c <= rc
-        return float(cov[:n_in].sum() - cov[n_in:].sum()) / max(n_in, 1)
+        return float(np.count_nonzero(cov[:n_in]) - np.count_nonzero(cov[n_in:])) / max(n_in, 1)
 
     phi, c, h = phi0, 0.0, h0
     best = score(phi, c, h)
@@ -146,8 +182,8 @@ def _fit_lying(
         # the vessel rests on its widest part: its axis sits that high
         h = h_new
         best = score(phi, c, h)
-    bins, r, a, p0 = profile(phi, c, h)
-    s_all, _ = _closest(samp[:n_in], p0, a)
+    bins, r, a, p0, s_c, d_c = evaluate(phi, c, h)
+    s_all = s_c[:n_in]
     if len(s_all) and float(np.ptp(s_all)) > cfg.max_height_m:
         # the search worked on a span capped at the tallest vessel (to bound its cost): the mask is longer than that
         return NoModel(f"a lying solid along this mask would be {float(np.ptp(s_all)) * 1e3:.0f} mm long — not a "
@@ -163,7 +199,6 @@ def _fit_lying(
         return NoModel(f"the lying model is {model.height_m * 1e3:.0f} mm long (need {cfg.min_height_m * 1e3:.0f})",
                        "too_small")
     # IoU on the samples
-    s_c, d_c = _closest(samp, p0, a)
     cov = d_c <= np.interp(s_c, bins, r, left=0.0, right=0.0)
     n_out_total, n_in_total = len(sil.out_uv), len(sil.in_uv)
     inter = cov[:n_in].mean() * n_in_total if n_in else 0.0

@@ -1,0 +1,72 @@
+"""The fits' rewritten inner computations against the straightforward formulas they replaced (bit for bit)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from transgrasp.shape.lying import _closest, _Rays
+
+
+def _closest_reference(rays: np.ndarray, p0: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The closest approach of each ray ``t·ray`` to the line ``p0 + s·a``, as first written (N×3 temporaries)."""
+    dd = np.einsum("ij,ij->i", rays, rays)
+    b = rays @ a
+    dp = rays @ p0
+    ap = float(a @ p0)
+    den = np.maximum(dd - b * b, 1e-12)
+    t = np.maximum((dp - b * ap) / den, 0.0)
+    s = t * b - ap
+    q = t[:, None] * rays - p0[None, :] - s[:, None] * a[None, :]
+    return s, np.linalg.norm(q, axis=1)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_closest_matches_reference_bitwise(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 3000))
+    rays = np.column_stack([rng.uniform(-0.6, 0.6, (n, 2)), np.ones(n)])
+    a = rng.normal(size=3)
+    a /= np.linalg.norm(a)
+    p0 = rng.normal(size=3) * 0.2 + np.array([0.0, 0.1, 0.6])
+    s, d = _closest(_Rays(rays), p0, a)
+    s_ref, d_ref = _closest_reference(rays, p0, a)
+    np.testing.assert_array_equal(s, s_ref)
+    np.testing.assert_array_equal(d, d_ref)
+    # a prefix of the rays gives the prefix of the answers (the lying fit takes the mask's samples as a prefix)
+    k = int(rng.integers(1, n + 1))
+    s_k, d_k = _closest_reference(rays[:k], p0, a)
+    np.testing.assert_array_equal(s[:k], s_k)
+    np.testing.assert_array_equal(d[:k], d_k)
+
+
+def test_closest_geometry() -> None:
+    # a ray along z and the line x = 0.1 (parallel to y) at depth 1: closest at distance 0.1, s = 0 at p0
+    rays = np.array([[0.0, 0.0, 1.0], [0.0, 0.5, 1.0]])
+    s, d = _closest(_Rays(rays), np.array([0.1, 0.0, 1.0]), np.array([0.0, 1.0, 0.0]))
+    assert s[0] == pytest.approx(0.0, abs=1e-12)
+    assert d[0] == pytest.approx(0.1)
+    # the second ray passes through (0, 0.5, 1): 0.1 from the line, at s = 0.5
+    assert s[1] == pytest.approx(0.5)
+    assert d[1] == pytest.approx(0.1)
+
+
+def test_silhouette_zone_is_inside_or_blocked() -> None:
+    from transgrasp.core.camera import CameraIntrinsics
+    from transgrasp.shape.fit import ShapeConfig, Silhouette, prepare_silhouette
+
+    K = CameraIntrinsics(fx=500.0, fy=500.0, cx=160.0, cy=120.0, width=320, height=240)
+
+    class Plane:
+        normal = np.array([0.0, -0.8, -0.6])
+        offset_m = 0.5
+        frame = "cam"
+
+    mask = np.zeros((240, 320), bool)
+    mask[100:180, 140:170] = True
+    occ = np.zeros_like(mask)
+    occ[150:200, 168:200] = True
+    sil = prepare_silhouette(mask, K, Plane(), None, occ, ShapeConfig())
+    assert isinstance(sil, Silhouette)
+    np.testing.assert_array_equal(sil._zone, sil.inside | sil.blocked)
+    assert sil.blocked.any() and not sil.inside.all()
