@@ -122,3 +122,49 @@ def test_crossings_match_reference_bitwise(seed: int) -> None:
     cr.min_dist2(np.array([0.3, -0.2]))
     cr.any_within(np.array([-0.1, 0.1]), np.full(len(heights), 1e-4, np.float32))
     np.testing.assert_array_equal(d, keep)
+
+
+def _count_reference(grid, eq: np.ndarray) -> int:
+    """:meth:`_GridCount.count` as first written: the (rows, edges) right-hand sides, split by the edges' sign."""
+    a, b, c = eq[:, 0], eq[:, 1], eq[:, 2]
+    rhs = -(grid.rows[:, None] * b + c)
+    pos, neg = a > 0, a < 0
+    hi = np.minimum((rhs[:, pos] / a[pos]).min(axis=1), grid.u1) if pos.any() else np.full(len(rhs), grid.u1)
+    lo = np.maximum((rhs[:, neg] / a[neg]).max(axis=1), grid.u0) if neg.any() else np.full(len(rhs), grid.u0)
+    flat = ~(pos | neg)
+    ok = hi >= lo
+    if flat.any():
+        ok &= (rhs[:, flat] >= 0).all(axis=1)
+    if not ok.any():
+        return 0
+    r = grid.r_idx[ok]
+    j_lo = np.ceil(lo[ok]).astype(np.int64) - grid.u0
+    j_hi = np.floor(hi[ok]).astype(np.int64) - grid.u0 + 1
+    return int(np.maximum(grid.cum[r, np.maximum(j_hi, 0)] - grid.cum[r, np.maximum(j_lo, 0)], 0).sum())
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_grid_count_matches_reference(seed: int) -> None:
+    from transgrasp.shape.box import _GridCount, _hull
+
+    rng = np.random.default_rng(seed)
+    uv = rng.integers(0, 200, (3000, 2)).astype(float)
+    grid = _GridCount(uv)
+    for _ in range(30):
+        pts = rng.uniform(-20, 220, (8, 2))
+        if rng.random() < 0.3:  # an axis-aligned rectangle: edges with a == 0 and b == 0 exactly
+            x0, y0 = rng.uniform(0, 150, 2)
+            pts = np.array([[x0, y0], [x0 + 40, y0], [x0 + 40, y0 + 30], [x0, y0 + 30]])
+        hull = _hull(pts)
+        if hull is None:
+            continue
+        eq = hull[0]
+        assert grid.count(eq) == _count_reference(grid, eq)
+
+
+def test_l_fit_percentiles_in_one_call() -> None:
+    rng = np.random.default_rng(3)
+    q = rng.normal(size=(500, 2))
+    lo, hi = np.percentile(q, [5, 95], axis=0)
+    np.testing.assert_array_equal(lo, np.percentile(q, 5, axis=0))
+    np.testing.assert_array_equal(hi, np.percentile(q, 95, axis=0))

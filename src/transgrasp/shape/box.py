@@ -268,16 +268,26 @@ class _GridCount:
         """Points ``p`` with ``eq[:, :2] @ p + eq[:, 2] <= 0`` for every row of ``eq`` (the polygon's half-planes)."""
         if not self.n:
             return 0
-        a, b, c = eq[:, 0], eq[:, 1], eq[:, 2]
-        rhs = -(self.rows[:, None] * b + c)  # (rows, edges): a·u <= rhs
+        a = eq[:, 0]
         pos, neg = a > 0, a < 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            hi = np.minimum((rhs[:, pos] / a[pos]).min(axis=1), self.u1) if pos.any() else np.full(len(rhs), self.u1)
-            lo = np.maximum((rhs[:, neg] / a[neg]).max(axis=1), self.u0) if neg.any() else np.full(len(rhs), self.u0)
+        rows = self.rows[:, None]
+        # per row, a·u <= rhs = -(v·b + c) for every edge: an upper end from the edges with a > 0, a lower one from
+        # a < 0 (each computed only for its own edges: no divisions by zero, no (rows, edges) copies)
+        if pos.any():
+            e = eq[pos]
+            hi = np.minimum((-(rows * e[:, 1] + e[:, 2]) / e[:, 0]).min(axis=1), self.u1)
+        else:
+            hi = np.full(len(self.rows), self.u1)
+        if neg.any():
+            e = eq[neg]
+            lo = np.maximum((-(rows * e[:, 1] + e[:, 2]) / e[:, 0]).max(axis=1), self.u0)
+        else:
+            lo = np.full(len(self.rows), self.u0)
         flat = ~(pos | neg)
         ok = hi >= lo
         if flat.any():
-            ok &= (rhs[:, flat] >= 0).all(axis=1)
+            e = eq[flat]
+            ok &= (-(rows * e[:, 1] + e[:, 2]) >= 0).all(axis=1)
         if not ok.any():
             return 0
         r = self.r_idx[ok]
@@ -390,7 +400,7 @@ def _l_fit(xy: np.ndarray, yaw: float, keep: float = 0.8) -> tuple[float, np.nda
     """
     c, s = np.cos(yaw), np.sin(yaw)
     q = xy @ np.array([[c, -s], [s, c]])  # columns: along e_w, along e_l
-    lo, hi = np.percentile(q, 5, axis=0), np.percentile(q, 95, axis=0)
+    lo, hi = np.percentile(q, [5, 95], axis=0)  # one partition for both (the same order statistics)
     near = np.where(lo > 0, lo, np.where(hi < 0, hi, np.nan))  # the near side's coordinate per direction
     dist = np.full((len(q), 2), np.inf)
     for k in range(2):
@@ -494,10 +504,18 @@ def _fit_box(
     # ---- the footprint's yaw from the bench points of the visible bottom edges ("L" or line)
     yaws = np.radians(np.arange(0.0, 90.0, 1.0))
     yaw = float(yaws[int(np.argmin(_l_residuals(xy, yaws)))])
+    l_fits: dict[float, tuple[float, np.ndarray, np.ndarray]] = {}  # each yaw's fit once (the refinement revisits)
+
+    def l_fit(y: float) -> tuple[float, np.ndarray, np.ndarray]:
+        if y not in l_fits:
+            l_fits[y] = _l_fit(xy, y)
+        return l_fits[y]
+
     for step in (0.5, 0.25, 0.1):  # refine between the grid's samples
         cand = [yaw - np.radians(step), yaw, yaw + np.radians(step)]
-        yaw = min(cand, key=lambda y: _l_fit(xy, y)[0])
-    _, lo, hi = _l_fit(xy, yaw)
+        yaw = min(cand, key=lambda y: l_fit(y)[0])
+    _, lo, hi = l_fit(yaw)
+    lo, hi = lo.copy(), hi.copy()  # edited below
     ext = hi - lo
     # a leg shorter than a quarter of the other (or than 4 mm) is not measured: the footprint is taken square,
     # extending away from the camera
