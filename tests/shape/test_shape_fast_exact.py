@@ -72,58 +72,6 @@ def test_silhouette_zone_is_inside_or_blocked() -> None:
     assert sil.blocked.any() and not sil.inside.all()
 
 
-def _crossings(seed: int):
-    from transgrasp.core.camera import CameraIntrinsics
-    from transgrasp.shape.fit import _Crossings
-    from transgrasp.shape.model import orthonormal_pair
-
-    rng = np.random.default_rng(seed)
-    K = CameraIntrinsics(fx=600.0, fy=600.0, cx=320.0, cy=240.0, width=640, height=480)
-    up = np.array([0.0, -0.8, -0.6])
-    E = orthonormal_pair(up)
-    uv = rng.uniform([0, 0], [640, 480], (int(rng.integers(5, 800)), 2))
-    heights = np.arange(0.0, rng.uniform(0.01, 0.3), 0.002)
-    return _Crossings(uv, K, up, 0.5, E, heights), uv, K, up, E, heights, rng
-
-
-def _crossings_reference(uv, K, up, E, heights, cam_h=0.5):
-    """(R, K) float32 plane coordinates of the crossings and the descending rays, as first written (ray-major)."""
-    rays = np.column_stack([(uv[:, 0] - K.cx) / K.fx, (uv[:, 1] - K.cy) / K.fy, np.ones(len(uv))])
-    alpha = rays @ up
-    down = alpha < -1e-9
-    inv = np.where(down, 1.0 / np.where(down, alpha, -1.0), 0.0)
-    t = (np.asarray(heights, np.float32)[None, :] - np.float32(cam_h)) * inv.astype(np.float32)[:, None]
-    ed = (rays @ E.T).astype(np.float32)
-    xa, xb = t * ed[:, :1], t * ed[:, 1:]
-    xa[~down] = 1e3
-    xb[~down] = 1e3
-    return xa, xb, np.where(down[:, None], t, np.inf)
-
-
-@pytest.mark.parametrize("seed", range(10))
-def test_crossings_match_reference_bitwise(seed: int) -> None:
-    cr, uv, K, up, E, heights, rng = _crossings(seed)
-    xa, xb, t = _crossings_reference(uv, K, up, E, heights)
-    np.testing.assert_array_equal(cr.xa, xa)
-    np.testing.assert_array_equal(cr.xb, xb)
-    np.testing.assert_array_equal(cr.t, t)
-    for _ in range(3):
-        f = rng.normal(size=2) * 0.1
-        d2 = (xa - np.float32(f[0])) ** 2 + (xb - np.float32(f[1])) ** 2
-        np.testing.assert_array_equal(cr.dist2(f), d2)
-        np.testing.assert_array_equal(cr.min_dist2(f), d2.min(axis=0))
-        r = rng.uniform(0.0, 0.1, len(heights)).astype(np.float32)
-        r[rng.random(len(heights)) < 0.2] = 0.0
-        np.testing.assert_array_equal(cr.any_within(f, r * r), (d2 <= (r * r)[None, :]).any(axis=1))
-    # the scratch planes do not leak into an earlier result
-    f = np.array([0.01, 0.02])
-    keep = cr.dist2(f).copy()
-    d = cr.dist2(f)
-    cr.min_dist2(np.array([0.3, -0.2]))
-    cr.any_within(np.array([-0.1, 0.1]), np.full(len(heights), 1e-4, np.float32))
-    np.testing.assert_array_equal(d, keep)
-
-
 def _count_reference(grid, eq: np.ndarray) -> int:
     """:meth:`_GridCount.count` as first written: the (rows, edges) right-hand sides, split by the edges' sign."""
     a, b, c = eq[:, 0], eq[:, 1], eq[:, 2]

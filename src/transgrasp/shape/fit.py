@@ -188,10 +188,6 @@ class _Crossings:
 
     Plane coordinates: ``E @ p`` for a point ``p`` (E = two unit vectors in the plane); the camera stands
     above the origin. Rays that never come down to a height (looking up) cross it at infinity.
-
-    Stored height-major, (K, R): the fit's reductions run over the rays of one height (the carve's minimum) or
-    across heights per ray (the coverage test), both then along contiguous rows; ``xa``, ``xb`` and ``dist2`` give
-    the (R, K) views. The hot tests (:meth:`min_dist2`, :meth:`any_within`) reuse scratch planes.
     """
 
     def __init__(self, uv: np.ndarray, K: CameraIntrinsics, up: np.ndarray, cam_height_m: float,
@@ -201,60 +197,32 @@ class _Crossings:
         down = alpha < -1e-9
         inv = np.where(down, 1.0 / np.where(down, alpha, -1.0), 0.0)
         # heights lie below the camera, so a descending ray reaches each at t > 0
-        t = (np.asarray(heights, np.float32)[:, None] - np.float32(cam_height_m)) * inv.astype(np.float32)[None, :]
+        t = (np.asarray(heights, np.float32)[None, :] - np.float32(cam_height_m)) * inv.astype(np.float32)[:, None]
         ed = (rays @ E.T).astype(np.float32)  # (R, 2)
         # two contiguous float32 planes: the distance tests below are the fit's inner loop
-        self._xa = t * ed[:, 0][None, :]  # (K, R)
-        self._xb = t * ed[:, 1][None, :]
-        self._xa[:, ~down] = 1e3
-        self._xb[:, ~down] = 1e3
+        self.xa = t * ed[:, :1]  # (R, K)
+        self.xb = t * ed[:, 1:]
+        self.xa[~down] = 1e3
+        self.xb[~down] = 1e3
         self._t, self._down = t, down
-        self._buf_a = np.empty_like(self._xa)
-        self._buf_b = np.empty_like(self._xb)
-        self._buf_w = np.empty(self._xa.shape, np.bool_)
-
-    @property
-    def xa(self) -> np.ndarray:
-        """(R, K) first plane coordinate of each crossing (1e3 where the ray never comes down)."""
-        return self._xa.T
-
-    @property
-    def xb(self) -> np.ndarray:
-        """(R, K) second plane coordinate of each crossing."""
-        return self._xb.T
 
     @property
     def t(self) -> np.ndarray:
         """(R, K) depth of each crossing along its ray (inf where the ray never comes down to that height)."""
-        return np.where(self._down[None, :], self._t, np.inf).T
+        return np.where(self._down[:, None], self._t, np.inf)
 
-    def _dist2_into(self, f: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """(K, R) squared distances written into ``a`` (``b``: scratch): the float32 operations of
-        ``(xa - f0)² + (xb - f1)²`` in that order."""
-        np.subtract(self._xa, np.float32(f[0]), out=a)
-        np.subtract(self._xb, np.float32(f[1]), out=b)
-        a *= a
+    def dist2(self, f: np.ndarray) -> np.ndarray:
+        """(R, K) squared horizontal distance of each crossing from the axis at plane point ``f``."""
+        a = self.xa - np.float32(f[0])
+        b = self.xb - np.float32(f[1])
+        a *= a  # in place: the same float32 operations as a * a + b * b, two temporaries fewer
         b *= b
         a += b
         return a
 
-    def dist2(self, f: np.ndarray) -> np.ndarray:
-        """(R, K) squared horizontal distance of each crossing from the axis at plane point ``f`` (a new array)."""
-        return self._dist2_into(f, np.empty_like(self._xa), self._buf_b).T
-
     def dist(self, f: np.ndarray) -> np.ndarray:
         """(R, K) horizontal distance of each crossing from the axis at plane point ``f``."""
         return np.sqrt(self.dist2(f))
-
-    def min_dist2(self, f: np.ndarray) -> np.ndarray:
-        """(K,) float32: ``dist2(f).min(axis=0)``, the nearest crossing at each height."""
-        return self._dist2_into(f, self._buf_a, self._buf_b).min(axis=1)
-
-    def any_within(self, f: np.ndarray, r2: np.ndarray) -> np.ndarray:
-        """(R,) bool: ``(dist2(f) <= r2[None, :]).any(axis=1)``, whether some crossing of each ray lies within the
-        (float32) squared radius ``r2`` (K,) of its height."""
-        d2 = self._dist2_into(f, self._buf_a, self._buf_b)
-        return np.asarray(np.less_equal(d2, np.asarray(r2)[:, None], out=self._buf_w).any(axis=0))
 
 
 def _front_vertex(
@@ -500,7 +468,7 @@ def _fit_standing(
 
         def carve(self, f: np.ndarray) -> np.ndarray:
             assert cfg is not None
-            r = np.minimum(np.sqrt(self.ring.min_dist2(f).astype(np.float64)), cfg.max_radius_m)
+            r = np.minimum(np.sqrt(self.ring.dist2(f).min(axis=0).astype(np.float64)), cfg.max_radius_m)
             # a disk whose centre is seen outside the mask is empty (the outline alone cannot tell: a disk
             # seen wholly outside the mask never crosses it)
             r = np.where(centre_inside(f, self.heights), r, 0.0)
@@ -508,7 +476,7 @@ def _fit_standing(
 
         def covered(self, f: np.ndarray) -> np.ndarray:
             r = self.carve(f).astype(np.float32)
-            return self.samp.any_within(f, r * r)
+            return np.asarray((self.samp.dist2(f) <= (r * r)[None, :]).any(axis=1))
 
         def score(self, f: np.ndarray) -> float:
             c = self.covered(f)
