@@ -551,13 +551,13 @@ def _fit_standing(
     f = foot_at(r_foot, s_side)
     if len(ring_uv) > 600:  # the final profile from the whole outline (the search used a subset of it)
         stage.ring = _Crossings(ring_uv, intrinsics, up, cam_h, E, stage.heights)
-    carve, covered = stage.carve, stage.covered
+    carve = stage.carve
     heights = stage.heights
     is_in = np.arange(stage.n_in + stage.n_out) < stage.n_in
 
     # ---- the profile at the foot found, trimmed at the top, lightly smoothed
-    r = carve(f)
-    r = ndimage.median_filter(r, size=3, mode="nearest")
+    r_carved = carve(f)
+    r = ndimage.median_filter(r_carved, size=3, mode="nearest")
     low = np.flatnonzero(r < cfg.min_radius_m)
     low = low[low > 0]
     end = int(low[0]) if low.size else len(r)
@@ -565,7 +565,8 @@ def _fit_standing(
         return NoModel("the carved profile is empty (the mask does not look like a vessel standing on the bench)",
                        "not_on_plane")
     heights_k, radii_k = heights[:end].copy(), r[:end].copy()
-    rim = _rim_index(r[:end], stage.samp.dist2(f)[:, :end], is_in, len(iv), len(ov), cfg)
+    d2 = stage.samp.dist2(f)  # (samples, heights), for the rim's cut and the silhouette IoU below alike
+    rim = _rim_index(r[:end], d2[:, :end], is_in, len(iv), len(ov), cfg)
     foot = -cam_h * up + E.T @ f
     if rim is not None and _top_blocked(sil, intrinsics, foot) > cfg.rim_max_blocked:
         rim = None  # the top is behind another object or past the border: the mask's top is not the rim's
@@ -582,7 +583,7 @@ def _fit_standing(
     if model.body_radius_m >= cfg.max_radius_m * 0.999:
         return NoModel(f"the model's radius reaches {cfg.max_radius_m * 1e3:.0f} mm — not a lab vessel",
                        "implausible_size")
-    c = covered(f)
+    c = np.asarray((d2 <= (r_carved.astype(np.float32) ** 2)[None, :]).any(axis=1))  # stage.covered(f), once cast
     inter = float(c[is_in].sum()) / max(stage.n_in, 1) * len(iv)
     outside_cov = float(c[~is_in].sum()) / max(stage.n_out, 1) * len(ov)
     iou = inter / (len(iv) + outside_cov)
@@ -620,10 +621,11 @@ def _top_blocked(sil: Silhouette, K: CameraIntrinsics, foot: np.ndarray) -> floa
     ev, eu = np.nonzero(edge)
     if len(ev) == 0:
         return 1.0
-    p0, p1 = foot, foot + 0.1 * sil.up
-    if p0[2] <= 1e-3 or p1[2] <= 1e-3:
+    ends = np.stack([foot, foot + 0.1 * sil.up])
+    if (ends[:, 2] <= 1e-3).any():
         return 1.0
-    d = np.array([K.fx * (p1[0] / p1[2] - p0[0] / p0[2]), K.fy * (p1[1] / p1[2] - p0[1] / p0[2])])
+    uv = _project(ends, K)
+    d = uv[1] - uv[0]
     n = float(np.linalg.norm(d))
     if n < 1e-9:  # the axis points at the camera: no image "up"
         return 0.0
@@ -673,7 +675,7 @@ def _hidden_px(sil: Silhouette, uv: np.ndarray, K: CameraIntrinsics, cfg: ShapeC
     res = (u < 0) | (u >= K.width) | (v < 0) | (v >= K.height)
     cu, cv = u - sil.x0, v - sil.y0
     in_crop = ~res & (cu >= 0) & (cu < sil.blocked.shape[1]) & (cv >= 0) & (cv < sil.blocked.shape[0])
-    zone = (sil.blocked | sil.inside) if mask_too else sil.blocked
+    zone = sil._zone if mask_too else sil.blocked
     res[in_crop] = zone[cv[in_crop], cu[in_crop]]
     rest = np.flatnonzero(~res & ~in_crop)
     if rest.size and sil.occluders is not None:  # past the crop: the other masks, grown by occluder_px
