@@ -61,6 +61,35 @@ def test_inference_returns_instances_at_any_input_size(tiny_cfg):
     assert len(empty) == 0 and empty.edge_map.shape == (47, 90) and empty.edge_map.max() == 0
 
 
+def test_inference_drops_low_scores_before_pasting_and_keeps_the_same_detections(tiny_cfg):
+    """predict() raises the RoI heads' score threshold to the returned one while it runs (no full-size masks pasted
+    for detections it would drop): the detections are those of the model at its own threshold, filtered after."""
+    from transgrasp.perception.data import model_input
+    from transgrasp.perception.inference import detections_to_instances
+
+    torch.manual_seed(1)  # an initialisation whose scores are not all tied
+    seg = Segmenter.from_config(tiny_cfg)
+    rgb = np.random.default_rng(3).integers(0, 255, (64, 96, 3)).astype(np.uint8)
+    heads = seg.model.roi_heads
+    low = heads.score_thresh
+    with torch.no_grad():
+        raw = seg.model([model_input(rgb, None, None, "rgb")])[0]
+    scores = raw["scores"].numpy()
+    distinct = np.unique(scores)
+    assert len(distinct) >= 4, "the untrained net should give several low-scored detections to filter"
+    # exactly one of the scores: kept (>=), although torchvision's own filter keeps only scores above its threshold
+    seg.config.score_threshold = float(distinct[len(distinct) // 2])
+    expected = detections_to_instances(raw, (64, 96), seg.config.score_threshold, seg.config.mask_threshold)
+    got = seg(rgb)
+    assert heads.score_thresh == low  # restored
+    assert 0 < len(got) < len(scores) and len(got) == len(expected)
+    np.testing.assert_allclose(got.boxes, expected.boxes, atol=1e-4)
+    np.testing.assert_allclose(got.scores, expected.scores, atol=1e-6)
+    assert np.array_equal(got.masks, expected.masks)
+    # the mask head's batch is smaller: its float rounding may differ in the last bits, nothing more
+    np.testing.assert_allclose(got.edge_map, expected.edge_map, atol=1e-5)
+
+
 def test_wrong_channel_count_is_a_clear_error(tiny_cfg):
     seg = Segmenter.from_config(tiny_cfg)
     with pytest.raises(InputError, match=r"\(H, W, 3\).*alpha"):

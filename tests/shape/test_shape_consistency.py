@@ -205,6 +205,30 @@ def test_a_dropped_neighbour_no_longer_shields_the_outline(view):
     assert abs(kept[0].model.radius_at(0.06) - R) <= abs(shielded.radius_at(0.06) - R)
 
 
+def test_what_the_precheck_drops_is_no_occluder_in_any_fit(view):
+    """A detection the mask-only pre-check drops hides nothing: the vessel beside it is modelled once, with the
+    dropped mask's pixels free (its own pixels, shared with the dropped one, stay its own)."""
+    _, plane, _, _, depth = view
+    true = depth > 0
+    cols = np.flatnonzero(true.any(axis=0))
+    rows = np.flatnonzero(true.any(axis=1))
+    wall = np.zeros_like(true)  # far too large for a vessel, overlapping the vessel's right edge by 3 columns
+    wall[max(rows[0] - 200, 0):rows[-1] - 10, cols[-1] - 2:min(cols[-1] + 500, K_D435.width)] = True
+    frame = np.where(true, depth, bench_depth(plane)).astype(np.float32)
+    calls = []
+
+    def fit(mask, occupied):
+        calls.append(occupied.copy())
+        return fitter(plane, frame)(mask, occupied)
+
+    kept, rejected, _ = run_consistency(np.stack([true, wall]), np.array([0.9, 0.9]), np.array([1, 1]), fit, frame,
+                                        K_D435, (plane.normal, plane.offset_m), CFG)
+    assert [r["stage"] for r in rejected] == ["precheck"] and len(kept) == 1
+    assert len(calls) == 1  # no first fit against the wall and a second one without it
+    assert np.array_equal(calls[0], true)
+    assert abs(kept[0].model.radius_at(0.06) - R) < 1.5e-3
+
+
 def test_bridge_dips_fills_short_dips_and_keeps_ramps_and_necks():
     from transgrasp.shape.fit import bridge_dips
 

@@ -202,8 +202,9 @@ def fit_plane_ransac(
     counts = (np.abs(sub @ n.T + d) < threshold_m).sum(axis=0)
     best = int(np.argmax(counts))
     inliers = np.abs(pts @ n[best] + d[best]) < threshold_m
-    mean = pts[inliers].mean(axis=0)
-    centred = pts[inliers] - mean
+    centred = pts[inliers]  # gathered once: at 1280x720 the table has ~600k inliers, ~20 ms a gather
+    mean = centred.mean(axis=0)
+    centred -= mean
     # the 3x3 scatter matrix's eigenvectors = the SVD's right singular vectors, without an (N, 3) SVD
     _, vecs = np.linalg.eigh(centred.T @ centred)
     vt = vecs[:, ::-1].T

@@ -43,7 +43,7 @@ def detections_to_instances(
         boxes=pred["boxes"][keep].detach().cpu().numpy(),
         labels=pred["labels"][keep].cpu().numpy(),
         scores=pred["scores"][keep].detach().clamp(0, 1).cpu().numpy(),
-        masks=masks.cpu().numpy().astype(bool),
+        masks=np.asarray(masks.cpu().numpy(), dtype=bool),  # already bool: no second full-frame copy
         edge_map=edge_map.detach().clamp(0, 1).float().cpu().numpy(),
     )
 
@@ -161,8 +161,20 @@ class Segmenter:
             depth = depths[i] if self.wants_depth and depths is not None else None
             K = intrinsics[i] if self.wants_depth and intrinsics is not None else None
             tensors.append(model_input(arr, depth, K, self.config.input_channels).to(self.device))
-        preds: list[dict[str, Any]] = self.model(tensors)
         cfg = self.config
+        # Only detections at or above cfg.score_threshold are returned, so the RoI heads may drop the rest before
+        # they paste masks and edges at full image size (~0.1 s a 1280x720 frame on 2 cores). The kept set is the
+        # same: score filter, per-class NMS (a box is only suppressed by a higher-scored one) and the top-k cap
+        # all keep every detection above the raised threshold that they kept below it. torchvision keeps
+        # scores > thresh (float32) and we keep >= score_threshold: the float32 just below it makes them agree.
+        heads = self.model.roi_heads
+        low = heads.score_thresh
+        below = float(np.nextafter(np.float32(cfg.score_threshold), np.float32(-np.inf)))
+        heads.score_thresh = max(float(low), below)
+        try:
+            preds: list[dict[str, Any]] = self.model(tensors)
+        finally:
+            heads.score_thresh = low
         return [
             detections_to_instances(p, (int(t.shape[-2]), int(t.shape[-1])), cfg.score_threshold, cfg.mask_threshold)
             for p, t in zip(preds, tensors)

@@ -4,7 +4,8 @@ In order, for the masks of one frame (all in the camera frame, the bench plane k
 
 1. **Pre-check on the mask alone** (:func:`transgrasp.shape.verify.precheck_mask`, a few ms): what never meets
    the bench, is larger than any lab vessel, or has no bench around its foot is dropped before any fit.
-2. **Model** every other mask (the caller's ``fit``: standing or lying solid of revolution).
+2. **Model** every other mask (the caller's ``fit``: standing or lying solid of revolution). What the pre-check
+   dropped is no object and blocks no outline in these fits (nor in the merges' union fits).
 3. **Merge**: two detections of one object become one. *Duplicates* (masks that mostly overlap and whose
    models coincide) keep the detection ranked higher by detector score x model IoU — no union, which would
    add the other's stray pixels; *fragments* (touching pieces, or pieces whose models coincide) are replaced by
@@ -12,7 +13,8 @@ In order, for the masks of one frame (all in the camera frame, the bench plane k
    neighbouring vessels rarely pass: one solid explains their union worse than either alone). At most ``4 x N``
    union fits per frame.
 4. **Verify** each survivor (:func:`transgrasp.shape.verify.check_model`): dropped with its reason.
-5. **Re-model** a kept outline that touched a dropped detection, without it as an occluder (it hides nothing).
+5. **Re-model** a kept outline that touched a detection step 4 dropped, without it as an occluder (it hides
+   nothing).
 6. **Recover** (``recover``): vessels the detector missed, proposed from the raw depth where something stands
    on the bench that no kept detection covers (:mod:`transgrasp.shape.recover`), modelled, merged (a glass
    wall's returns often come in pieces) and verified like detections, and kept only where the sensor saw the
@@ -78,8 +80,8 @@ def _rank(d: Detection) -> float:
 
 
 def _box_list(mask: np.ndarray) -> list[float]:
-    ys, xs = np.nonzero(mask)
-    return [float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1)] if len(xs) else [0.0] * 4
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))  # not every pixel's index
+    return [float(cols[0]), float(rows[0]), float(cols[-1] + 1), float(rows[-1] + 1)] if len(rows) else [0.0] * 4
 
 
 def run_consistency(
@@ -116,14 +118,22 @@ def run_consistency(
         rejected.append({"box": _box_list(mask), "score": float(score), "code": why[0], "reason": why[1],
                          "n_mask_pixels": int(mask.sum()), "stage": stage, "detections": members})
 
-    dets: list[Detection] = []
+    passed = []
     for i in range(n):
         if cfg.precheck:
             why = precheck_mask(masks[i], depth_m, intrinsics, plane[0], plane[1], occ, cfg)
             if why is not None:
                 reject(masks[i], scores[i], why, "precheck", [i])
                 continue
-        dets.append(Detection(masks[i].copy(), float(scores[i]), int(labels[i]), fit(masks[i], occ), [i]))
+        passed.append(i)
+    if len(passed) < n:
+        # what the pre-check dropped is no object: it hides nothing, so it blocks no outline in the fits (step 5's
+        # reason, without a first fit against it and a second one without it)
+        gone = np.asarray(np.any(masks[[i for i in range(n) if i not in passed]], axis=0), dtype=bool)
+        if passed:
+            gone &= ~np.any(masks[passed], axis=0)
+        occ = occ & ~gone
+    dets = [Detection(masks[i].copy(), float(scores[i]), int(labels[i]), fit(masks[i], occ), [i]) for i in passed]
 
     merged = _merge(dets, fit, depth_m, intrinsics, plane, cfg, occ)
     if merged:
