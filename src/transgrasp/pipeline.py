@@ -432,7 +432,7 @@ class Pipeline:
                 mask = inst.masks[obj.index]
                 rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
                 box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1)
-                d_model, _ = obj.model.render(frame.intrinsics, bbox=box)
+                d_model = obj.model.render_depth(frame.intrinsics, bbox=box)
                 sel = mask & (d_model > 0)
                 if not sel.any():
                     continue

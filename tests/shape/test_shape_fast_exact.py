@@ -116,3 +116,75 @@ def test_l_fit_percentiles_in_one_call() -> None:
     lo, hi = np.percentile(q, [5, 95], axis=0)
     np.testing.assert_array_equal(lo, np.percentile(q, 5, axis=0))
     np.testing.assert_array_equal(hi, np.percentile(q, 95, axis=0))
+
+
+def _intersect_reference(model, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+    """RevolutionModel.intersect as first written: the nearest hit from the full (N, K-1) table of segment_hits."""
+    from transgrasp.shape.model import orthonormal_pair
+
+    seg_t, t_bottom, t_top = model.segment_hits(rays)
+    if model.open_top:
+        t_top = np.full_like(t_top, np.inf)
+    n = len(rays)
+    k = np.argmin(seg_t, axis=1)
+    best = seg_t[np.arange(n), k]
+    seg = np.where(np.isfinite(best), k, -1)
+    for t_cap, code in ((t_bottom, -2), (t_top, -3)):
+        better = t_cap < best
+        best = np.where(better, t_cap, best)
+        seg = np.where(better, code, seg)
+    E = orthonormal_pair(model.axis)
+    g1, g2 = rays @ E[0], rays @ E[1]
+    d1, d2 = -float(E[0] @ model.foot), -float(E[1] @ model.foot)
+    s = np.diff(model.radii_m) / np.diff(model.heights_m)
+    normals = np.full((n, 3), np.nan)
+    hit = np.isfinite(best)
+    t = best[hit]
+    x, y = g1[hit] * t + d1, g2[hit] * t + d2
+    rho = np.maximum(np.hypot(x, y), 1e-12)
+    kk = seg[hit]
+    sk = np.where(kk >= 0, s[np.clip(kk, 0, len(s) - 1)], 0.0)
+    nn = (x / rho)[:, None] * E[0] + (y / rho)[:, None] * E[1] - sk[:, None] * model.axis
+    nn /= np.linalg.norm(nn, axis=1, keepdims=True)
+    nn[kk == -2] = -model.axis
+    nn[kk == -3] = model.axis
+    normals[hit] = nn
+    return best, normals
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_intersect_from_the_band_matches_the_full_table_bitwise(seed: int) -> None:
+    from transgrasp.shape.model import RevolutionModel
+
+    rng = np.random.default_rng(100 + seed)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    foot = np.array([rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), rng.uniform(0.3, 0.8)])
+    k = int(rng.integers(2, 80))
+    heights = np.concatenate([[0.0], np.cumsum(rng.uniform(0.001, 0.01, k - 1))])
+    radii = np.full(k, 0.03) if seed % 3 == 0 else rng.uniform(0.0, 0.05, k)  # plain cylinders and ragged profiles
+    model = RevolutionModel(axis=axis, foot=foot, heights_m=heights, radii_m=radii, open_top=bool(seed % 2))
+    centre = foot + 0.5 * heights[-1] * axis
+    rays = np.column_stack([centre[:2] / centre[2] + rng.uniform(-0.15, 0.15, (3000, 2)), np.ones(3000)])
+    t, normals = model.intersect(rays)
+    t_ref, n_ref = _intersect_reference(model, rays)
+    assert np.isfinite(t).sum() > 50  # the rays do meet the solid
+    np.testing.assert_array_equal(t, t_ref)
+    np.testing.assert_array_equal(normals, n_ref)
+    np.testing.assert_array_equal(model.depth_along(rays), t_ref)  # the depth-only path: the same t
+
+
+def test_render_depth_is_renders_depth() -> None:
+    from transgrasp.core.camera import CameraIntrinsics
+    from transgrasp.shape.model import RevolutionModel
+
+    K = CameraIntrinsics(600.0, 600.0, 160.0, 120.0, 320, 240)
+    for axis, open_top in (([0.0, -0.8, -0.6], False), ([1.0, 0.0, 0.0], True)):
+        a = np.asarray(axis) / np.linalg.norm(axis)
+        model = RevolutionModel(axis=a, foot=np.array([0.0, 0.05, 0.5]), heights_m=np.array([0.0, 0.04, 0.1]),
+                                radii_m=np.array([0.03, 0.03, 0.015]), open_top=open_top)
+        depth, _ = model.render(K)
+        assert (depth > 0).sum() > 500
+        np.testing.assert_array_equal(model.render_depth(K), depth)
+        box = (100, 50, 200, 150)
+        np.testing.assert_array_equal(model.render_depth(K, bbox=box), model.render(K, box)[0])

@@ -280,7 +280,7 @@ def _repair(kept: list[Detection], intrinsics: CameraIntrinsics, cfg: VerifyConf
     depth: list[np.ndarray | None] = []
     for d in kept:
         if isinstance(d.model, ObjectModel) and d.model.iou >= cfg.repair_min_iou:
-            z, _ = d.model.render(intrinsics)
+            z = d.model.render_depth(intrinsics)
             depth.append(z if (z > 0).any() else None)
         else:
             depth.append(None)

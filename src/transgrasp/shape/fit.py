@@ -776,7 +776,7 @@ def _bring_forward(
     pick = _sample_rows(len(vv), 2000, 4)
     vv, uu = vv[pick], uu[pick]
     rays = np.column_stack([(uu + sil.x0 - K.cx) / K.fx, (vv + sil.y0 - K.cy) / K.fy, np.ones(len(uu))])
-    t, _ = model.intersect(rays) if len(rays) else (np.zeros(0), np.zeros((0, 3)))
+    t = model.depth_along(rays) if len(rays) else np.zeros(0)
     ok = np.isfinite(t)
     if ok.sum() < cfg.min_agree:
         return model, f"{base}: {int(ok.sum())} returns on it, too few to bound its distance", True
@@ -829,7 +829,7 @@ def scale_from_returns(
         t_model = np.minimum(np.minimum(seg_t.min(axis=1), t_bottom), np.inf if model.open_top else t_top)
     else:
         hits = None
-        t_model, _ = model.intersect(rays)
+        t_model = model.depth_along(rays)
     ok = np.isfinite(t_model)
     agree = ok & (np.abs(raw - np.where(ok, t_model, 0)) <= cfg.agree_m)
     n_agree = int(agree.sum())

@@ -153,6 +153,10 @@ class ObjectModel(ABC):
         """Nearest hit of rays ``t · rays[i]`` (z = 1, so ``t`` is planar depth): ``(t (N,), normals (N, 3))``,
         ``t = inf`` and NaN normals where a ray misses."""
 
+    def depth_along(self, rays: np.ndarray) -> np.ndarray:
+        """(N,) the ``t`` of :meth:`intersect` alone (no normals): ``inf`` where a ray misses."""
+        return self.intersect(rays)[0]
+
     def observed(self, points: np.ndarray, tol_m: float = 0.003) -> np.ndarray:
         """(M,) bool: which surface points the camera sees (the ray to each meets the model there first).
 
@@ -164,7 +168,7 @@ class ObjectModel(ABC):
         ok = z > 1e-6
         rays = np.where(ok[:, None], p / np.where(ok, z, 1.0)[:, None], 0.0)
         rays[:, 2] = 1.0
-        t, _ = self.intersect(rays)
+        t = self.depth_along(rays)
         return ok & np.isfinite(t) & (np.abs(t - z) <= tol_m)
 
     def project_bbox(self, intrinsics: CameraIntrinsics, margin_px: int = 2) -> tuple[int, int, int, int] | None:
@@ -206,6 +210,20 @@ class ObjectModel(ABC):
         depth[y0:y1, x0:x1] = d.astype(np.float32)
         normals[y0:y1, x0:x1] = n.reshape(y1 - y0, x1 - x0, 3).astype(np.float32)
         return depth, normals
+
+    def render_depth(self, intrinsics: CameraIntrinsics, bbox: tuple[int, int, int, int] | None = None) -> np.ndarray:
+        """The depth of :meth:`render` alone (no normals: the depth completion and the mask repair use none)."""
+        depth = np.zeros((intrinsics.height, intrinsics.width), np.float32)
+        box = bbox if bbox is not None else self.project_bbox(intrinsics)
+        if box is None:
+            return depth
+        x0, y0, x1, y1 = box
+        v, u = np.mgrid[y0:y1, x0:x1].astype(np.float64)
+        rays = np.stack([(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy,
+                         np.ones_like(u)], axis=-1).reshape(-1, 3)
+        t = self.depth_along(rays)
+        depth[y0:y1, x0:x1] = np.where(np.isfinite(t), t, 0.0).reshape(y1 - y0, x1 - x0).astype(np.float32)
+        return depth
 
 
 @dataclass(frozen=True)
@@ -415,8 +433,17 @@ class RevolutionModel(ObjectModel):
 
         Returns ``(t_segments (N, K-1), t_bottom (N,), t_top (N,))``, ``inf`` where a ray misses that piece.
         """
-        rays = np.asarray(rays, dtype=np.float64).reshape(-1, 3)
-        alpha, beta, g1, g2, d1, d2, _ = self._ray_coeffs(rays)
+        k0, kk, band, real, t_bottom, t_top, _ = self._band_hits(np.asarray(rays, dtype=np.float64).reshape(-1, 3))
+        seg = np.full((len(k0), len(self.heights_m) - 1), np.inf)
+        seg[np.nonzero(real)[0], kk[real]] = band[real]
+        return seg, t_bottom, t_top
+
+    def _band_hits(self, rays: np.ndarray) -> tuple[Any, ...]:
+        """:meth:`segment_hits` on each ray's band of frusta: ``(k0 (N,), kk (N, W) the frustum of each column,
+        band (N, W) hit depths, real (N, W) the columns that are frusta (not padding), t_bottom, t_top, the ray
+        coefficients)``."""
+        coeffs = self._ray_coeffs(rays)
+        alpha, beta, g1, g2, d1, d2, _ = coeffs
         h, r = self.heights_m, self.radii_m
         n_seg = len(h) - 1
         # each ray meets the wall only where it passes within the largest radius of the axis: a band of heights, so
@@ -440,15 +467,19 @@ class RevolutionModel(ObjectModel):
                 hh = alpha[:, None] * t + beta
                 ok = (t > 0) & (hh >= h_lo - 1e-9) & (hh <= h_hi + 1e-9) & (A * t + B >= -1e-9)
                 band = np.where(ok & (t < band), t, band)
-            seg = np.full((len(rays), n_seg), np.inf)
             real = k0[:, None] + np.arange(width)[None, :] < n_seg  # columns past the last frustum are padding
-            seg[np.nonzero(real)[0], kk[real]] = band[real]
             caps = []
             for hk, rk in ((h[0], r[0]), (h[-1], r[-1])):
                 t = (hk - beta) / alpha
                 rho2 = (g1 * t + d1) ** 2 + (g2 * t + d2) ** 2
                 caps.append(np.where(np.isfinite(t) & (t > 0) & (rho2 <= rk**2), t, np.inf))
-        return seg, caps[0], caps[1]
+        return k0, kk, band, real, caps[0], caps[1], coeffs
+
+    def depth_along(self, rays: np.ndarray) -> np.ndarray:
+        """(N,) the ``t`` of :meth:`intersect` alone: the nearest hit over each ray's band and the end disks."""
+        _, _, band, real, t_bottom, t_top, _ = self._band_hits(np.asarray(rays, dtype=np.float64).reshape(-1, 3))
+        best = np.minimum(np.where(real, band, np.inf).min(axis=1), t_bottom)
+        return best if self.open_top else np.minimum(best, t_top)
 
     def intersect(self, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest hit of rays ``t · rays[i]`` (rays with z = 1, so ``t`` is planar depth).
@@ -456,18 +487,21 @@ class RevolutionModel(ObjectModel):
         Returns ``(t (N,), normals (N, 3))``: ``t = inf`` and NaN normals where a ray misses.
         """
         rays = np.asarray(rays, dtype=np.float64).reshape(-1, 3)
-        seg_t, t_bottom, t_top = self.segment_hits(rays)
+        # the nearest frustum hit from each ray's band alone: the (N, K-1) table of segment_hits holds inf outside
+        # the band, and its first minimum is the band's first minimum (the band's columns run in frustum order)
+        k0, _, band, real, t_bottom, t_top, coeffs = self._band_hits(rays)
         if self.open_top:
             t_top = np.full_like(t_top, np.inf)
         n = len(rays)
-        k = np.argmin(seg_t, axis=1) if seg_t.shape[1] else np.zeros(n, int)
-        best = seg_t[np.arange(n), k] if seg_t.shape[1] else np.full(n, np.inf)
-        seg = np.where(np.isfinite(best), k, -1)
+        band = np.where(real, band, np.inf)
+        j = np.argmin(band, axis=1)
+        best = band[np.arange(n), j]
+        seg = np.where(np.isfinite(best), k0 + j, -1)
         for t_cap, code in ((t_bottom, -2), (t_top, -3)):
             better = t_cap < best
             best = np.where(better, t_cap, best)
             seg = np.where(better, code, seg)
-        _, _, g1, g2, d1, d2, E = self._ray_coeffs(rays)
+        _, _, g1, g2, d1, d2, E = coeffs
         s = np.diff(self.radii_m) / np.diff(self.heights_m)
         normals = np.full((n, 3), np.nan)
         hit = np.isfinite(best)

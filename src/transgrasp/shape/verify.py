@@ -433,7 +433,7 @@ def check_model(
             vv, uu = vv[::step], uu[::step]
             rays = np.column_stack([(uu - intrinsics.cx) / intrinsics.fx, (vv - intrinsics.cy) / intrinsics.fy,
                                     np.ones(len(uu))])
-            t, _ = model.intersect(rays)
+            t = model.depth_along(rays)
             hit = np.isfinite(t)
             if hit.sum() >= cfg.min_returns:
                 front = float((depth_m[vv[hit], uu[hit]] < t[hit] - cfg.front_m).mean())
