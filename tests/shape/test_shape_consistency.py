@@ -115,6 +115,28 @@ def test_precheck_bench_share_threshold_either_side(view):
             assert res[0] == "not_on_bench" and "around" in res[1]
 
 
+def test_precheck_bare_bench_threshold_either_side(view):
+    """A mask whose raw depth is the bench itself (a reflection on it) is dropped; a share of lost returns above
+    min_trace_share inside it, or returns off the plane, is the trace of a vessel and passes."""
+    _, plane, _, _, depth = view
+    mask = depth > 0
+    bench = bench_depth(plane)
+    lost = np.random.default_rng(5).random(mask.shape)
+    for share, ok in ((CFG.min_trace_share + 0.015, True), (CFG.min_trace_share - 0.015, False)):
+        d = np.where(mask & (lost < share), 0.0, bench).astype(np.float32)
+        res = precheck_mask(mask, d, K_D435, plane.normal, plane.offset_m, mask, CFG)
+        assert (res is None) == ok, (share, res)
+        if not ok:
+            assert res[0] == "bare_bench" and "returns the bench plane itself" in res[1]
+    # returns 2x the tolerance above the plane (a glass's stereo membrane) are a trace; within it they are the bench
+    rays_z = np.where(bench > 0, bench, 1.0)
+    for lift, ok in ((2 * CFG.bare_bench_tol_m, True), (0.5 * CFG.bare_bench_tol_m, False)):
+        # a point lifted by `lift` along the normal, seen along the same ray: depth scaled by (offset - lift)/offset
+        d = np.where(mask, rays_z * (plane.offset_m - lift) / plane.offset_m, bench).astype(np.float32)
+        res = precheck_mask(mask, d, K_D435, plane.normal, plane.offset_m, mask, CFG)
+        assert (res is None) == ok, (lift, res)
+
+
 def test_precheck_drops_a_mask_above_the_horizon():
     _, plane, _ = bench_view(8.0, 0.45)  # pitched 8 degrees down: the top rows look above the horizon
     mask = np.zeros((K_D435.height, K_D435.width), bool)

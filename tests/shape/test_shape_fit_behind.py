@@ -90,9 +90,10 @@ def test_the_pipeline_stage_fits_the_detectors_masks_with_behind_free_off(monkey
 
     monkeypatch.setattr(pipeline_module, "fit_object_model", spy)
 
-    depth = bench_depth(plane, K)
-    frame = RGBDFrame(np.zeros((K.height, K.width, 3), np.uint8), depth, K)
     masks = np.stack([front_mask, back_mask])
+    # glass that loses its returns (a bare bench under the masks would be dropped by the pre-check, unfitted)
+    depth = np.where(masks.any(axis=0), 0.0, bench_depth(plane, K)).astype(np.float32)
+    frame = RGBDFrame(np.zeros((K.height, K.width, 3), np.uint8), depth, K)
     for mode, want in (("on", False), ("off", True)):
         seen.clear()
         pipe = Pipeline(PipelineConfig(segmentation="given", plan=False, verify=VerifyConfig(mode=mode, recover=False)))

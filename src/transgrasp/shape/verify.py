@@ -102,6 +102,14 @@ class VerifyConfig:
     """The mask-only bench test drops a detection when at most this share of the returns around where it meets
     the bench lie on the bench (its ring also holds neighbours the model's footprint ring leaves out, so it
     is set well below ``min_bench_share``; off-bench detections show 0-10%)."""
+    bare_bench_tol_m: float = 0.01
+    """A return within this of the bench plane is the bare bench (for ``min_trace_share``) ..."""
+    min_trace_share: float = 0.03
+    """... and a detection leaves a trace in the raw depth on at least this share of its mask (3 px inside its
+    outline): a lost return, or one off the bench plane. A vessel always does (glass loses returns, bends them, or
+    a stereo sensor spans its opening; opaque walls return themselves): on Tracebot 001 its true masks show 90-93%,
+    ClearGrasp's glass 52%, held-out synthetic clutter 7.5% and up. Below it the mask shows the bare bench
+    (``bare_bench``): a reflection, a shadow or a print on it (ClearGrasp's glass reflected on the floor: 0%)."""
     repair: bool = False
     """Replace a kept detection's mask by its model's silhouette (the physical outline; the pixels a nearer kept
     object covers are taken out, so the mask stays modal) when the model explains the mask well."""
@@ -261,7 +269,9 @@ def precheck_mask(
       seen around where the mask meets it, or not seen *through* it there (the sensor sees the floor beyond the
       bench's edge);
     * ``implausible_size``: taller than the tallest catalogue vessel, or wider *and* taller than the widest one
-      (neither standing nor lying fits), with the margins.
+      (neither standing nor lying fits), with the margins;
+    * ``bare_bench``: the raw depth inside the mask is the bench plane itself, with (almost) no return lost or
+      off it (``min_trace_share``): nothing stands there.
     """
     up = np.asarray(plane_normal, np.float64)
     up = up / np.linalg.norm(up)
@@ -310,6 +320,22 @@ def precheck_mask(
         if share <= cfg.precheck_bench_share:
             return "not_on_bench", (f"where the mask meets the bench plane only {100 * share:.0f}% of {n} returns "
                                     "around it lie on the bench: it stands beyond the bench")
+    # a vessel leaves a trace in the depth: inside the outline (where an edge pixel may see the bench past it),
+    # some returns are lost or lie off the bench plane
+    inner = cv.erode(crop.astype(np.uint8), np.ones((7, 7), np.uint8), borderType=cv.BORDER_CONSTANT,
+                     borderValue=0) > 0
+    if inner.sum() < 50:
+        inner = crop
+    iv, iu = np.nonzero(inner)
+    d_in = depth_m[iv + box[0], iu + box[2]]
+    rays_in = np.column_stack([(iu + box[2] - intrinsics.cx) / intrinsics.fx,
+                               (iv + box[0] - intrinsics.cy) / intrinsics.fy, np.ones(len(iu))])
+    bare = (d_in > 0) & (np.abs((rays_in @ up) * d_in + plane_offset_m) <= cfg.bare_bench_tol_m)
+    trace = 1.0 - float(bare.mean()) if len(bare) else 1.0
+    if trace < cfg.min_trace_share:
+        return "bare_bench", (f"{100 * (1 - trace):.0f}% of the mask returns the bench plane itself (within "
+                              f"{cfg.bare_bench_tol_m * 1e3:.0f} mm) and the rest leaves no trace of an object: "
+                              "nothing stands there (a reflection, a shadow or a print on the bench)")
     # seen through the mask itself: rays that meet the plane where the object would stand must end on the bench
     mv, mu = np.nonzero(crop & (depth_m[box[0]:box[1], box[2]:box[3]] > 0))
     pm = _plane_rays(mv + box[0], mu + box[2], intrinsics, up, plane_offset_m, 3000)
