@@ -320,18 +320,7 @@ def precheck_mask(
         if share <= cfg.precheck_bench_share:
             return "not_on_bench", (f"where the mask meets the bench plane only {100 * share:.0f}% of {n} returns "
                                     "around it lie on the bench: it stands beyond the bench")
-    # a vessel leaves a trace in the depth: inside the outline (where an edge pixel may see the bench past it),
-    # some returns are lost or lie off the bench plane
-    inner = cv.erode(crop.astype(np.uint8), np.ones((7, 7), np.uint8), borderType=cv.BORDER_CONSTANT,
-                     borderValue=0) > 0
-    if inner.sum() < 50:
-        inner = crop
-    iv, iu = np.nonzero(inner)
-    d_in = depth_m[iv + box[0], iu + box[2]]
-    rays_in = np.column_stack([(iu + box[2] - intrinsics.cx) / intrinsics.fx,
-                               (iv + box[0] - intrinsics.cy) / intrinsics.fy, np.ones(len(iu))])
-    bare = (d_in > 0) & (np.abs((rays_in @ up) * d_in + plane_offset_m) <= cfg.bare_bench_tol_m)
-    trace = 1.0 - float(bare.mean()) if len(bare) else 1.0
+    trace = trace_share(crop, box[0], box[2], depth_m, intrinsics, up, plane_offset_m, cfg)
     if trace < cfg.min_trace_share:
         return "bare_bench", (f"{100 * (1 - trace):.0f}% of the mask returns the bench plane itself (within "
                               f"{cfg.bare_bench_tol_m * 1e3:.0f} mm) and the rest leaves no trace of an object: "
@@ -347,6 +336,28 @@ def precheck_mask(
             return "not_on_bench", (f"{100 * beyond:.0f}% of {n_under} returns in the mask that should end on the "
                                     "bench where it would stand lie beyond the bench plane: there is no bench there")
     return None
+
+
+def trace_share(
+    crop: np.ndarray, v0: int, u0: int, depth_m: np.ndarray, intrinsics: CameraIntrinsics, up: np.ndarray,
+    plane_offset_m: float, cfg: VerifyConfig,
+) -> float:
+    """The share of a mask's pixels (``crop``, placed at row ``v0``, column ``u0``; 3 px inside its outline, where
+    an edge pixel may see the bench past the object) whose raw return is lost or lies off the bench plane by more
+    than ``bare_bench_tol_m``: what a vessel standing there leaves in the depth (see ``min_trace_share``)."""
+    cv = _cv2()
+    inner = cv.erode(crop.astype(np.uint8), np.ones((7, 7), np.uint8), borderType=cv.BORDER_CONSTANT,
+                     borderValue=0) > 0
+    if inner.sum() < 50:
+        inner = crop
+    iv, iu = np.nonzero(inner)
+    if len(iv) == 0:
+        return 1.0
+    d_in = depth_m[iv + v0, iu + u0]
+    rays = np.column_stack([(iu + u0 - intrinsics.cx) / intrinsics.fx, (iv + v0 - intrinsics.cy) / intrinsics.fy,
+                            np.ones(len(iu))])
+    bare = (d_in > 0) & (np.abs((rays @ up) * d_in + plane_offset_m) <= cfg.bare_bench_tol_m)
+    return 1.0 - float(bare.mean())
 
 
 def _facing(foot: np.ndarray, up: np.ndarray, plane_offset_m: float) -> np.ndarray:
