@@ -319,6 +319,11 @@ class ModelCompleter:
         return depth_m if with_reasons is None else with_reasons.depth_completed_m
 
 
+def _writes_depth(model: ObjectModel | NoModel | None) -> bool:
+    """Whether a model's rendered depth goes into the completed depth: it exists and something places it."""
+    return isinstance(model, ObjectModel) and model.placed
+
+
 class _Timer:
     def __init__(self) -> None:
         self.timings: dict[str, float] = {}
@@ -407,13 +412,13 @@ class Pipeline:
             if depth.shape != frame.shape:
                 raise InputError(f"given depth is {depth.shape} but the frame is {frame.shape}")
             depth, _ = validate_depth_m(depth, name="given depth_m")  # a second input: checked where it enters
-        elif self.config.depth == "model" and len(inst) and all(isinstance(o.model, ObjectModel) for o in objects):
+        elif self.config.depth == "model" and len(inst) and all(_writes_depth(o.model) for o in objects):
             depth = raw  # every mask is explained by its model (below): there is nothing left to fill
         else:
             masks = inst.masks if len(inst) else None
             if self.config.depth == "model" and masks is not None:
-                # only the masks without a model need the fallback
-                masks = masks[[not isinstance(o.model, ObjectModel) for o in objects]]
+                # only the masks without a placed model need the fallback
+                masks = masks[[not _writes_depth(o.model) for o in objects]]
             if mode == "classical":
                 from transgrasp.depth.classical import ClassicalCompleter
 
@@ -428,6 +433,10 @@ class Pipeline:
             depth = np.array(depth, dtype=np.float32, copy=True)
             for obj in objects:
                 if not isinstance(obj.model, ObjectModel):
+                    continue
+                if not obj.model.placed:
+                    notes.append(f"object {obj.index}: its model's distance is unchecked (foot hidden, too few returns "
+                                 f"on it): its mask's depth comes from the {self.config.depth_fallback} fill")
                     continue
                 mask = inst.masks[obj.index]
                 rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))

@@ -97,3 +97,33 @@ def test_visible_foot_is_not_moved_by_returns_in_front() -> None:
     assert isinstance(fit, RevolutionModel)
     assert not any("foot is hidden" in n for n in fit.notes)
     assert np.linalg.norm(fit.foot - centre) < 0.05 * np.linalg.norm(centre)
+
+
+def test_a_model_nothing_places_writes_no_depth() -> None:
+    """Foot hidden and no return on the glass: the model stands where the lowest visible outline puts it, tens of mm
+    too far, and says it is not placed; the pipeline then fills its mask from the fallback, not from the model (the
+    nearer vessel, whose foot the bench places, still writes its depth)."""
+    from test_shape_verify import bench_depth
+
+    from transgrasp.core.frame import RGBDFrame
+    from transgrasp.datasets import instances_from_masks
+    from transgrasp.pipeline import Pipeline, PipelineConfig
+
+    plane, centre, mask, occ, _, _ = _scene(40.0)
+    blind = fit_standing_revolution(mask, K, plane, occluders=occ, depth_m=np.zeros(mask.shape, np.float32))
+    assert isinstance(blind, RevolutionModel) and not blind.placed and blind.quality == "poor"
+    assert np.linalg.norm(blind.foot - centre) > 0.03
+    placed = fit_standing_revolution(occ, K, plane, occluders=mask, depth_m=np.zeros(mask.shape, np.float32))
+    assert isinstance(placed, RevolutionModel) and placed.placed
+    raw = np.where(mask | occ, 0.0, bench_depth(plane, K)).astype(np.float32)  # glass that loses every return
+    frame = RGBDFrame(np.full((K.height, K.width, 3), 128, np.uint8), raw, K)
+    res = Pipeline(PipelineConfig(segmentation="given", plan=False))(frame, instances=instances_from_masks(
+        np.stack([mask, occ])), table=plane)
+    back, front = res.objects
+    assert isinstance(back.model, RevolutionModel) and not back.model.placed
+    assert isinstance(front.model, RevolutionModel) and front.model.placed
+    src = res.depth_source_map
+    assert (src[occ] == 2).mean() > 0.99  # the placed model's depth
+    assert not (src[mask] == 2).any()  # none from the unplaced one: the fallback's (3) or missing (0)
+    assert (src[mask] == 3).mean() > 0.9
+    assert any("distance is unchecked" in n for n in res.notes)

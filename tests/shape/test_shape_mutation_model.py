@@ -230,11 +230,11 @@ def test_to_geometry_fields() -> None:
 
 def test_to_dict_every_key() -> None:
     m = model(UP, [0.1, 0.2, 0.5], [0.0, 0.1], [0.03, 0.03], pose="lying", open_top=True, iou=0.75, scale=2.0,
-              n_agree=7, residual_m=0.001, quality="fair", notes=("a", "b"))
+              n_agree=7, residual_m=0.001, quality="fair", placed=False, notes=("a", "b"))
     d = m.to_dict()
     assert list(d) == ["model", "pose", "open_top", "frame", "axis", "foot_m", "centre_m", "volume_centroid_m",
                        "height_m", "body_radius_m", "max_radius_m", "volume_ml", "iou", "scale", "n_agree",
-                       "residual_m", "quality", "profile", "notes"]
+                       "residual_m", "quality", "placed", "profile", "notes"]
     assert d["model"] == "revolution" and d["pose"] == "lying" and d["open_top"] is True and d["frame"] == "cam"
     assert d["axis"] == [0.0, -1.0, 0.0] and d["foot_m"] == [0.1, 0.2, 0.5]
     assert d["centre_m"] == pytest.approx([0.1, 0.15, 0.5], abs=1e-15)
@@ -242,10 +242,11 @@ def test_to_dict_every_key() -> None:
     assert d["height_m"] == 0.1 and d["body_radius_m"] == 0.03 and d["max_radius_m"] == 0.03
     assert d["volume_ml"] == pytest.approx(math.pi * 0.03**2 * 0.1 * 1e6, rel=1e-12)
     assert (d["iou"], d["scale"], d["n_agree"], d["residual_m"], d["quality"]) == (0.75, 2.0, 7, 0.001, "fair")
-    assert d["notes"] == ["a", "b"]
+    assert d["notes"] == ["a", "b"] and d["placed"] is False
     m = model(UP, [0, 0, 0.5], [0.0, 0.123456789], [0.0312345, 0.02])
     d = m.to_dict()
-    assert d["residual_m"] is None and d["notes"] == [] and d["pose"] == "standing" and d["open_top"] is False
+    assert d["residual_m"] is None and d["notes"] == [] and d["placed"] is True
+    assert d["pose"] == "standing" and d["open_top"] is False
     assert d["profile"] == {"heights_m": [0.0, 0.12346], "radii_m": [0.03123, 0.02]}
     assert NoModel("no plane", code="no_plane").to_dict() == {"model": None, "code": "no_plane", "reason": "no plane"}
     assert NoModel("x").code == "no_model"

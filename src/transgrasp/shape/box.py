@@ -75,6 +75,7 @@ class BoxModel(ObjectModel):
     n_agree: int = 0
     residual_m: float = float("nan")
     quality: Quality = "good"
+    placed: bool = True
     square: bool = False
     notes: tuple[str, ...] = field(default_factory=tuple)
 
@@ -180,6 +181,7 @@ class BoxModel(ObjectModel):
             "n_agree": self.n_agree,
             "residual_m": None if not np.isfinite(self.residual_m) else self.residual_m,
             "quality": self.quality,
+            "placed": self.placed,
             "notes": list(self.notes),
         }
 

@@ -605,7 +605,8 @@ def _fit_standing(
     quality: Quality = "good" if iou >= cfg.good_iou else ("fair" if iou >= cfg.fair_iou else "poor")
     if unplaced:  # its distance is neither fixed by the bench nor checked by the returns (ShapeConfig)
         quality = "poor"
-    model = replace(model, iou=float(iou), n_agree=n_agree, residual_m=residual, quality=quality, notes=tuple(notes))
+    model = replace(model, iou=float(iou), n_agree=n_agree, residual_m=residual, quality=quality, placed=not unplaced,
+                    notes=tuple(notes))
     if iou < cfg.min_iou:
         return NoModel(f"a standing solid of revolution explains only {100 * iou:.0f}% of the mask "
                        f"(need {100 * cfg.min_iou:.0f}%)", "poor_fit")

@@ -88,6 +88,10 @@ class ObjectModel(ABC):
     """Median |raw − model| depth over those returns (NaN without any)."""
     quality: Quality
     """``good`` / ``fair`` / ``poor`` (see :class:`transgrasp.shape.ShapeConfig`)."""
+    placed: bool
+    """False when nothing fixes the model's distance along the line of sight: its foot is hidden (so the bench does
+    not place it) and too few returns lie on it to bound it (quality ``poor``). The pipeline writes no depth for
+    such a model (the fallback fills its mask: its place may be off by decimetres)."""
     notes: tuple[str, ...]
     """What the fit noticed."""
 
@@ -255,6 +259,7 @@ class RevolutionModel(ObjectModel):
     n_agree: int = 0
     residual_m: float = float("nan")
     quality: Quality = "good"
+    placed: bool = True
     notes: tuple[str, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
@@ -352,6 +357,7 @@ class RevolutionModel(ObjectModel):
             "n_agree": self.n_agree,
             "residual_m": None if not np.isfinite(self.residual_m) else self.residual_m,
             "quality": self.quality,
+            "placed": self.placed,
             "profile": {"heights_m": self.heights_m.round(5).tolist(), "radii_m": self.radii_m.round(5).tolist()},
             "notes": list(self.notes),
         }
