@@ -26,14 +26,17 @@ from transgrasp.core.errors import InputError
 from transgrasp.geometry.plane import TablePlane
 
 __all__ = [
+    "CollisionScene",
     "GripperConfig",
     "chunked_crops",
+    "collision_scene",
     "count_points_between_fingers",
     "f32_bound",
     "finger_boxes",
     "grasp_local_points",
     "gripper_collides",
     "gripper_collisions",
+    "gripper_path_collides",
     "local_planes",
     "spatial_order",
 ]
@@ -257,14 +260,14 @@ def gripper_collisions(
     if table is not None:
         hits_table = _table_hits(boxes, rotations, translations, table, table_clearance_m)
     if len(pts):
-        counts[:] = _box_point_counts(pts, rotations, translations, np.asarray(widths_m, dtype=np.float64), d,
-                                      boxes, gripper, margin_m)
+        tests = _box_tests(rotations, translations, np.asarray(widths_m, dtype=np.float64), d, boxes, gripper, margin_m)
+        counts[:] = _box_point_counts(pts, np.ascontiguousarray(pts.T, dtype=np.float32), tests, np.arange(n))
     collides = (counts >= min_collision_points) | hits_table
     return collides, counts, hits_table
 
 
 def gripper_collides(
-    scene_points: np.ndarray,
+    scene_points: np.ndarray | CollisionScene,
     rotations: np.ndarray,
     translations: np.ndarray,
     widths_m: np.ndarray,
@@ -282,30 +285,118 @@ def gripper_collides(
     ``_COARSE_STRIDE``-th scene point; only those with fewer than ``min_collision_points`` there get the table test,
     and only those still free are tested against the remaining points (counts only ever add up, so a grasp that
     reached the threshold on part of the cloud collides on all of it).
+
+    ``scene_points`` may be a :func:`collision_scene` prepared once for the same ``table`` and ``table_clearance_m``
+    (the result is the same; a caller testing many grasp batches against one scene saves its preparation).
     """
     n = _check_grasp_arrays(rotations, translations, widths_m)
+    return _collides_any(scene_points, rotations, translations, widths_m, depths_m, gripper, table, np.arange(n), n,
+                         table_clearance_m=table_clearance_m, min_collision_points=min_collision_points,
+                         margin_m=margin_m)
+
+
+def gripper_path_collides(
+    scene_points: np.ndarray | CollisionScene,
+    rotations: np.ndarray,
+    translations: np.ndarray,
+    widths_m: np.ndarray,
+    depths_m: np.ndarray,
+    gripper: GripperConfig,
+    table: TablePlane | None = None,
+    *,
+    retreats_m: tuple[float, ...] = (0.0,),
+    table_clearance_m: float = 0.002,
+    min_collision_points: int = 2,
+    margin_m: float = 0.0,
+) -> np.ndarray:
+    """(N,) bool: the grasp collides (:func:`gripper_collides`) at any of its poses retreated along its approach by
+    ``retreats_m`` (translations ``t - r * approach``; 0 is the grasp itself).
+
+    The same as OR-ing :func:`gripper_collides` over the retreats, in one pass: every (grasp, retreat) pose goes
+    through the coarse points together, and a grasp found colliding at any pose drops out of the table test and the
+    fine pass at all of them.
+    """
+    n = _check_grasp_arrays(rotations, translations, widths_m)
+    k = len(retreats_m)
+    if n == 0 or k == 0:
+        return np.zeros(n, dtype=bool)
+    approach = rotations[:, :, 0]
+    t_all = np.concatenate([translations - r * approach for r in retreats_m])
+    return _collides_any(scene_points, np.concatenate([rotations] * k), t_all, np.tile(np.asarray(widths_m), k),
+                         np.tile(np.asarray(depths_m), k), gripper, table, np.tile(np.arange(n), k), n,
+                         table_clearance_m=table_clearance_m, min_collision_points=min_collision_points,
+                         margin_m=margin_m)
+
+
+def _collides_any(
+    scene_points: np.ndarray | CollisionScene,
+    rotations: np.ndarray,
+    translations: np.ndarray,
+    widths_m: np.ndarray,
+    depths_m: np.ndarray,
+    gripper: GripperConfig,
+    table: TablePlane | None,
+    group: np.ndarray,
+    n_groups: int,
+    *,
+    table_clearance_m: float,
+    min_collision_points: int,
+    margin_m: float,
+) -> np.ndarray:
+    """(n_groups,) bool: some pose of the group collides; pose ``i`` belongs to group ``group[i]``. The coarse pass,
+    the table test and the fine pass of :func:`gripper_collides`, each on the poses of the groups still free."""
+    n = len(rotations)
+    hit = np.full(n_groups, min_collision_points <= 0)
     if n == 0:
-        return np.zeros(0, dtype=bool)
+        return hit
+    scene = (scene_points if isinstance(scene_points, CollisionScene)
+             else collision_scene(scene_points, table, table_clearance_m))
+    if scene.table is not table or scene.table_clearance_m != table_clearance_m:
+        raise InputError("the collision scene was prepared for another table or table clearance")
     d = np.asarray(depths_m, dtype=np.float64)
     w = np.asarray(widths_m, dtype=np.float64)
     boxes = finger_boxes(widths_m, d, gripper)
-    pts = _points_above(scene_points, table, table_clearance_m)
-    coarse = np.zeros(len(pts), dtype=bool)
-    coarse[::_COARSE_STRIDE] = True
-    collides = np.full(n, min_collision_points <= 0)
+    tests = _box_tests(rotations, translations, w, d, boxes, gripper, margin_m) if scene.n_points else None
     counts = np.zeros(n, dtype=np.int64)
-    for part in (pts[coarse], None, pts[~coarse]):
-        todo = np.flatnonzero(~collides)
+    for part in (scene.coarse, None, scene.fine):
+        todo = np.flatnonzero(~hit[group])
         if todo.size == 0:
             break
         if part is None:
             if table is not None:
-                collides[todo] = _table_hits(boxes[todo], rotations[todo], translations[todo], table, table_clearance_m)
-        elif len(part):
-            counts[todo] += _box_point_counts(part, rotations[todo], translations[todo], w[todo], d[todo],
-                                              boxes[todo], gripper, margin_m)
-            collides[todo] = counts[todo] >= min_collision_points
-    return collides
+                coll = _table_hits(boxes[todo], rotations[todo], translations[todo], table, table_clearance_m)
+                hit[group[todo[coll]]] = True
+        elif len(part[0]):
+            assert tests is not None
+            counts[todo] += _box_point_counts(part[0], part[1], tests, todo)
+            hit[group[todo[counts[todo] >= min_collision_points]]] = True
+    return hit
+
+
+@dataclass(frozen=True)
+class CollisionScene:
+    """A scene cloud prepared for :func:`gripper_collides` (see :func:`collision_scene`)."""
+
+    table: TablePlane | None
+    table_clearance_m: float
+    n_points: int
+    """Scene points above the table clearance."""
+    coarse: tuple[np.ndarray, np.ndarray]
+    """Every ``_COARSE_STRIDE``-th of them: (P, 3) float64 and its (3, P) float32 transpose."""
+    fine: tuple[np.ndarray, np.ndarray]
+    """The others, likewise."""
+
+
+def collision_scene(
+    scene_points: np.ndarray, table: TablePlane | None = None, table_clearance_m: float = 0.002
+) -> CollisionScene:
+    """``scene_points`` prepared once for many :func:`gripper_collides` calls with this ``table`` and
+    ``table_clearance_m``: the points above the clearance, split into the coarse and the fine pass."""
+    pts = _points_above(scene_points, table, table_clearance_m)
+    coarse = np.zeros(len(pts), dtype=bool)
+    coarse[::_COARSE_STRIDE] = True
+    parts = [(p, np.ascontiguousarray(p.T, dtype=np.float32)) for p in (pts[coarse], pts[~coarse])]
+    return CollisionScene(table, table_clearance_m, len(pts), parts[0], parts[1])
 
 
 _COARSE_STRIDE = 8
@@ -332,8 +423,27 @@ _COLLISION_BLOCK = 2**17
 at least 16), the grasps taken in :func:`spatial_order` so each block's sphere is tight."""
 
 
-def _box_point_counts(
-    pts: np.ndarray,
+@dataclass(frozen=True)
+class _BoxTests:
+    """Per grasp: the bounding sphere of its (inflated) boxes, its float32 pose and the float32 thresholds of the box
+    test (see :func:`_box_point_counts`); the scalar thresholds are shared."""
+
+    mid: np.ndarray
+    radius: np.ndarray
+    R32: np.ndarray
+    t32: np.ndarray
+    f_x_lo: np.ndarray
+    f_x_hi: np.ndarray
+    f_y_lo: np.ndarray
+    f_y_hi: np.ndarray
+    p_x_hi: np.ndarray
+    p_x_lo: np.ndarray
+    f_z: np.ndarray
+    p_y: np.ndarray
+    p_z: np.ndarray
+
+
+def _box_tests(
     rotations: np.ndarray,
     translations: np.ndarray,
     w: np.ndarray,
@@ -341,16 +451,9 @@ def _box_point_counts(
     boxes: np.ndarray,
     g: GripperConfig,
     m: float,
-) -> np.ndarray:
-    """(N,) scene points inside the (``m``-inflated) finger or palm boxes of each grasp, exactly.
-
-    Only points inside a chunk's bounding sphere can be in its boxes: the grasps go in :func:`spatial_order` of their
-    box centres, in chunks (``_COLLISION_BLOCK``), cropped to each chunk's sphere (:func:`chunked_crops`: the union of
-    the grasps' spheres around their inflated boxes, plus 10 µm for float32 rounding), so each grasp is tested against
-    little more than its own neighbourhood. The box test itself is the float32 one of :func:`grasp_local_points`,
-    unchanged: a point counts the same whichever grasps share its chunk.
-    """
-    n = len(rotations)
+) -> _BoxTests:
+    """The :class:`_BoxTests` of N grasps (``m``: the boxes' inflation), computed once for every pass over the scene
+    (each value is elementwise per grasp: a subset of grasps gets the values it would get alone)."""
     lo, hi = boxes[:, :, 0].min(axis=1) - m, boxes[:, :, 1].max(axis=1) + m  # (N, 3) local bounds of all boxes
     mid = np.einsum("cij,cj->ci", rotations, (lo + hi) / 2) + translations
     radius = np.linalg.norm((hi - lo) / 2, axis=1) + 1e-5
@@ -358,24 +461,39 @@ def _box_point_counts(
     half_w = w / 2
     # the thresholds of the box test as written (float64 per grasp, scalars as numpy promotes them), as exact
     # float32 bounds: x >= t  <=>  x >= b for float32 x (see f32_bound)
-    f_x_lo, f_x_hi = f32_bound(root - m, ">="), f32_bound(d + m, "<=")
-    f_y_lo, f_y_hi = f32_bound(half_w - m, ">="), f32_bound(half_w + g.finger_thickness_m + m, "<=")
-    f_z = f32_bound(g.finger_width_m / 2 + m, "<=")
-    p_x_hi, p_x_lo = f32_bound(root, "<"), f32_bound(root - g.palm_depth_m - m, ">=")
-    p_y, p_z = f32_bound(g.palm_width_m / 2 + m, "<="), f32_bound(g.palm_height_m / 2 + m, "<=")
-    pts_T = np.ascontiguousarray(pts.T, dtype=np.float32)
-    R32, t32 = rotations.astype(np.float32), translations.astype(np.float32)
-    counts = np.zeros(n, dtype=np.int64)
+    return _BoxTests(
+        mid=mid, radius=radius, R32=rotations.astype(np.float32), t32=translations.astype(np.float32),
+        f_x_lo=f32_bound(root - m, ">="), f_x_hi=f32_bound(d + m, "<="),
+        f_y_lo=f32_bound(half_w - m, ">="), f_y_hi=f32_bound(half_w + g.finger_thickness_m + m, "<="),
+        p_x_hi=f32_bound(root, "<"), p_x_lo=f32_bound(root - g.palm_depth_m - m, ">="),
+        f_z=f32_bound(g.finger_width_m / 2 + m, "<="),
+        p_y=f32_bound(g.palm_width_m / 2 + m, "<="), p_z=f32_bound(g.palm_height_m / 2 + m, "<="),
+    )
+
+
+def _box_point_counts(pts: np.ndarray, pts_T: np.ndarray, tests: _BoxTests, sel: np.ndarray) -> np.ndarray:
+    """(len(sel),) scene points inside the (inflated) finger or palm boxes of grasps ``sel``, exactly; ``pts`` (P, 3)
+    float64 and ``pts_T`` its (3, P) float32 transpose.
+
+    Only points inside a chunk's bounding sphere can be in its boxes: the grasps go in :func:`spatial_order` of their
+    box centres, in chunks (``_COLLISION_BLOCK``), cropped to each chunk's sphere (:func:`chunked_crops`: the union of
+    the grasps' spheres around their inflated boxes, plus 10 µm for float32 rounding), so each grasp is tested against
+    little more than its own neighbourhood. The box test itself is the float32 one of :func:`grasp_local_points`,
+    unchanged: a point counts the same whichever grasps share its chunk.
+    """
+    counts = np.zeros(len(sel), dtype=np.int64)
     chunk = int(np.clip(_COLLISION_BLOCK // max(len(pts), 1), 16, 256))
-    for c, sub in chunked_crops(mid, radius, pts, chunk):
+    f_z, p_y, p_z = tests.f_z, tests.p_y, tests.p_z
+    for c, sub in chunked_crops(tests.mid[sel], tests.radius[sel], pts, chunk):
         if sub.size == 0:
             continue
-        q = local_planes(pts_T[:, sub], R32[c], t32[c])
+        k = sel[c]
+        q = local_planes(pts_T[:, sub], tests.R32[k], tests.t32[k])
         x = q[:, 0]
         ay, az = np.abs(q[:, 1], out=q[:, 1]), np.abs(q[:, 2], out=q[:, 2])
-        inside = (x >= f_x_lo[c, None]) & (x <= f_x_hi[c, None]) & (az <= f_z)
-        inside &= (ay >= f_y_lo[c, None]) & (ay <= f_y_hi[c, None])  # fingers
-        palm = (x < p_x_hi[c, None]) & (x >= p_x_lo[c, None]) & (ay <= p_y)
+        inside = (x >= tests.f_x_lo[k, None]) & (x <= tests.f_x_hi[k, None]) & (az <= f_z)
+        inside &= (ay >= tests.f_y_lo[k, None]) & (ay <= tests.f_y_hi[k, None])  # fingers
+        palm = (x < tests.p_x_hi[k, None]) & (x >= tests.p_x_lo[k, None]) & (ay <= p_y)
         palm &= az <= p_z
         inside |= palm
         counts[c] = np.add.reduce(inside.view(np.uint8), axis=1, dtype=np.int64)  # faster than count_nonzero

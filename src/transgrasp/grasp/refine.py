@@ -47,7 +47,7 @@ from transgrasp.core.errors import FrameMismatchError, InputError
 from transgrasp.core.grasp import Grasp, GraspGroup
 from transgrasp.geometry import ObjectGeometry, PointCloud, TablePlane
 from transgrasp.grasp.contacts import JawContacts, jaw_contacts, revolution_contact_cloud
-from transgrasp.grasp.gripper import GripperConfig, gripper_collides
+from transgrasp.grasp.gripper import CollisionScene, GripperConfig, collision_scene, gripper_path_collides
 from transgrasp.grasp.quality import (
     angle_score,
     antipodal_score,
@@ -510,6 +510,7 @@ def score_grasps(
     wrenches = np.zeros((n, 2 * (cfg.cone_edges + 2), 6))
     done_b = np.zeros(n, dtype=bool)
     ok_b = np.zeros(n, dtype=bool)  # passed every gate but Q1, Q1 still to compute
+    prepared: list[CollisionScene] = []  # the scene for the collision gate, prepared once on first use
 
     def stage_b(idx: np.ndarray) -> None:
         if idx.size == 0:
@@ -541,16 +542,14 @@ def score_grasps(
             if gate_inferred:
                 fail["inferred_contacts"][idx] = con.valid & ~seen.any(axis=1)
         if cfg.gates.reject_collisions:
-            hit = np.zeros(idx.size, dtype=bool)
-            for back_m in (0.0, *cfg.gates.approach_path_m):
-                todo = np.flatnonzero(~hit)  # a grasp that already hit stays hit: test the others only
-                if todo.size == 0:
-                    break
-                hit[todo] = gripper_collides(
-                    scene, Ri[todo], (ti - back_m * Ri[:, :, 0])[todo], wi[todo], di[todo], g, table,
-                    table_clearance_m=cfg.table_clearance_m, min_collision_points=cfg.min_collision_points,
-                    margin_m=0.5 * np.sqrt(3) * cfg.collision_voxel_m,
-                )
+            if not prepared:
+                prepared.append(collision_scene(scene, table, cfg.table_clearance_m))
+            # at the grasp and retreated along its approach path (a grasp that hits at one pose is not tested further)
+            hit = gripper_path_collides(
+                prepared[0], Ri, ti, wi, di, g, table, retreats_m=(0.0, *cfg.gates.approach_path_m),
+                table_clearance_m=cfg.table_clearance_m, min_collision_points=cfg.min_collision_points,
+                margin_m=0.5 * np.sqrt(3) * cfg.collision_voxel_m,
+            )
             fail["collision"][idx] = hit
         q = comp["q1"]
         q[idx[~con.valid]] = 0.0

@@ -39,7 +39,7 @@ from transgrasp.core.grasp import GraspGroup
 from transgrasp.geometry import ObjectGeometry, PointCloud, TablePlane, fit_object_frame
 from transgrasp.geometry.fitting import MAX_COORDINATE_M
 from transgrasp.grasp.contacts import JawContacts, jaw_contacts, revolution_contact_cloud
-from transgrasp.grasp.gripper import GripperConfig, gripper_collides, local_planes
+from transgrasp.grasp.gripper import GripperConfig, collision_scene, gripper_collides, local_planes
 
 __all__ = [
     "AntipodalSampler",
@@ -343,9 +343,10 @@ def sample_antipodal_grasps(
     order = np.argsort(-raw, kind="stable")
     free_parts: list[np.ndarray] = []
     n_free = 0
+    prepared = collision_scene(scene, table, cfg.table_clearance_m)  # once for every batch
     for start in range(0, len(order), 256):
         batch = order[start: start + 256]
-        coll = gripper_collides(scene, R[batch], c[batch], w[batch], depths[batch], g, table,
+        coll = gripper_collides(prepared, R[batch], c[batch], w[batch], depths[batch], g, table,
                                 table_clearance_m=cfg.table_clearance_m,
                                 margin_m=0.5 * np.sqrt(3) * cfg.collision_voxel_m)
         free_parts.append(batch[~coll])
