@@ -96,18 +96,27 @@ def jaw_contacts(
         x, y = q[:, 0], q[:, 1]
         foot = (x <= d[c, None]) & (x >= (d[c] - L)[:, None]) & (np.abs(q[:, 2]) <= half_fw)
         foot &= np.abs(y) < (w[c] / 2)[:, None]
-        n_between[c] = _row_counts(foot)
+        # the footprint's entries (row-major, as np.flatnonzero of the mask) and their y: the extremes and patches
+        # below look at these alone (a fifth of the crop or less) instead of at the whole (C, M) planes
+        rows, cols = np.divmod(np.flatnonzero(foot), sub.size)
+        y_f = y[rows, cols]
+        per_row = np.bincount(rows, minlength=len(c))
+        n_between[c] = per_row
         # side 0 closes along -y (its key is -y), side 1 along +y; the patch is the footprint within patch_tol_m of
-        # the key's maximum (np.where + max: numpy's max(where=...) is an order of magnitude slower)
-        top0 = -np.where(foot, y, np.float32(np.inf)).min(axis=1)
-        top1 = np.where(foot, y, np.float32(-np.inf)).max(axis=1)
+        # the key's maximum (-inf where the footprint is empty)
+        top0 = np.full(len(c), -np.inf, dtype=np.float32)
+        top1 = np.full(len(c), -np.inf, dtype=np.float32)
+        if rows.size:
+            present = np.flatnonzero(per_row)
+            starts = np.searchsorted(rows, present)
+            top0[present] = -np.minimum.reduceat(y_f, starts)
+            top1[present] = np.maximum.reduceat(y_f, starts)
         best[c, 0], best[c, 1] = top0, top1
-        for side, patch in enumerate((foot & (-y >= (top0 - patch_tol_m)[:, None]),
-                                      foot & (y >= (top1 - patch_tol_m)[:, None]))):
-            rows, cols = np.divmod(np.flatnonzero(patch), sub.size)  # np.nonzero is slower on 2-D masks
-            grasp_parts.append(c[rows])
-            col_parts.append(sub[cols])
-            side_parts.append(np.full(rows.size, side, dtype=np.int64))
+        for side, patch in enumerate((-y_f >= (top0 - patch_tol_m)[rows], y_f >= (top1 - patch_tol_m)[rows])):
+            at = np.flatnonzero(patch)
+            grasp_parts.append(c[rows[at]])
+            col_parts.append(sub[cols[at]])
+            side_parts.append(np.full(at.size, side, dtype=np.int64))
     grasp_i = np.concatenate(grasp_parts) if grasp_parts else np.zeros(0, dtype=np.int64)
     col = np.concatenate(col_parts) if col_parts else np.zeros(0, dtype=np.int64)
     side_i = np.concatenate(side_parts) if side_parts else np.zeros(0, dtype=np.int64)
@@ -136,11 +145,6 @@ def jaw_contacts(
 
 _CONTACT_BLOCK = 2**17
 """About this many (grasp, point) pairs per dense block in :func:`jaw_contacts` (grasps per block: this / points)."""
-
-
-def _row_counts(mask: np.ndarray) -> np.ndarray:
-    """(C,) True per row of a (C, M) bool mask (a uint8 sum: faster than ``np.count_nonzero(axis=1)``)."""
-    return np.add.reduce(mask.view(np.uint8), axis=1, dtype=np.int64)
 
 
 _PAIRWISE_BLOCK = 128

@@ -388,7 +388,9 @@ def contact_depths(
         sl = slice(start, min(n, start + chunk))
         q = local_planes(pts_T, R32[sl], t32[sl])  # the float32 values of grasp_local_points, as planes
         foot = (np.abs(q[:, 1]) <= gripper.palm_width_m / 2) & (np.abs(q[:, 2]) <= gripper.palm_height_m / 2)
-        extent[sl] = np.maximum(np.where(foot, -q[:, 0], 0.0).max(axis=1), 0.0)
+        # max(where(foot, -x, 0)) as -min(where(foot, x, 0)), without negating the plane (negation is exact; at
+        # most the sign of a zero extent differs, and finger_length - (+-0) - margin is the same float)
+        extent[sl] = np.maximum(-np.where(foot, q[:, 0], 0.0).min(axis=1), 0.0)
     depth = gripper.finger_length_m - extent - palm_margin_m
     if table is not None and n:
         up = table.normal
