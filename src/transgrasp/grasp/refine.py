@@ -581,6 +581,34 @@ def score_grasps(
         s_q = np.clip(comp["q1"][idx] / q_ref, 0.0, 1.0) if q_ref > 0 else np.zeros(len(idx))
         return partial_a[idx] + w_anti * comp["anti"][idx] + w_q * s_q
 
+    # Stage B's results for a candidate do not depend on which others share the call (pads, depth, collisions and
+    # wrenches are each computed per pose), so the ranking's next batches are computed ahead in one call — a window
+    # of batches (two first: most objects need two) that doubles up to _STAGE_B_AHEAD — and every array stage B
+    # writes is put back at once; a batch's results are written when the ranking reaches it, exactly as if stage B
+    # ran on it then (never reached: dropped).
+    state = [d, comp["raw"], dropped, pending, ok_a, partial_a, contacts, contact_normals, wrenches, reason, upper,
+             done_b, ok_b, *(comp[k] for k in ("n_between", "anti", "theta_n_deg", "q1", "observed_contacts")),
+             *(fail[k] for k in ("no_contact", "inferred_contacts", "collision", "q1_zero"))]
+    ahead: dict[str, Any] = {"start": 0, "stop": 0, "after": [], "batches": min(2, _STAGE_B_AHEAD)}
+
+    def stage_b_at(order: np.ndarray, pos: int, size: int) -> None:
+        """Stage B on ``order[pos: pos + size]``, from the window computed ahead (computing the next one if needed)."""
+        idx = order[pos: pos + size]
+        if idx.size == 0:
+            return
+        if not ahead["start"] <= pos < pos + idx.size <= ahead["stop"]:
+            stop = min(len(order), pos + ahead["batches"] * size)
+            win = order[pos: stop]
+            before = [a[win] for a in state]
+            stage_b(win)
+            ahead.update(start=pos, stop=stop, after=[a[win] for a in state],
+                         batches=min(2 * ahead["batches"], _STAGE_B_AHEAD))
+            for a, b in zip(state, before, strict=True):
+                a[win] = b
+        lo = pos - ahead["start"]
+        for a, b in zip(state, ahead["after"], strict=True):
+            a[idx] = b[lo: lo + idx.size]
+
     if cfg.top_k is None:
         stage_b(np.arange(n))
         stage_c(np.nonzero(ok_b)[0])
@@ -603,7 +631,7 @@ def score_grasps(
                 passed_now = pick[comp["q1"][pick] > 0] if cfg.gates.reject_q1_zero else pick
                 finals.extend(final_of(passed_now).tolist())
             else:
-                stage_b(order_a[pos_a: pos_a + batch_b])
+                stage_b_at(order_a, pos_a, batch_b)
                 pos_a += batch_b
 
     if dropped.any():  # as side_sweep_grasps: swept poses whose pads do not hold the object are no candidates
@@ -630,6 +658,11 @@ def score_grasps(
         grasps=grasps, components=comp, failures=fail, q1_reason=reason, order=order,
         contacts=contacts, contact_normals=contact_normals, ideal_mode=mode, weights=cfg.weights,
     )
+
+
+_STAGE_B_AHEAD = 8
+"""At most this many of the ranking's stage-B batches are computed in one call (see ``stage_b_at`` in
+:func:`score_grasps`; 1: one batch at a time)."""
 
 
 class GraspRefiner:
