@@ -344,8 +344,10 @@ def sample_antipodal_grasps(
     free_parts: list[np.ndarray] = []
     n_free = 0
     prepared = collision_scene(scene, table, cfg.table_clearance_m)  # once for every batch
-    for start in range(0, len(order), 256):
-        batch = order[start: start + 256]
+    # the first max_candidates free ones in raw-score order are the same whatever the batch (each grasp's test is its
+    # own): large batches, few calls
+    for start in range(0, len(order), _COLLISION_BATCH):
+        batch = order[start: start + _COLLISION_BATCH]
         coll = gripper_collides(prepared, R[batch], c[batch], w[batch], depths[batch], g, table,
                                 table_clearance_m=cfg.table_clearance_m,
                                 margin_m=0.5 * np.sqrt(3) * cfg.collision_voxel_m)
@@ -358,6 +360,11 @@ def sample_antipodal_grasps(
         R[sel], c[sel], widths_m=w[sel], scores=raw[sel], heights_m=g.finger_width_m, depths_m=depths[sel],
         object_ids=object_id, frame=cloud.frame, check=False,
     )
+
+
+_COLLISION_BATCH = 1024
+""":func:`sample_antipodal_grasps` tests collisions this many candidates at a time, in raw-score order, until
+``max_candidates`` are free (the good candidates of an object rarely fill more than one batch)."""
 
 
 def contact_depths(
