@@ -47,7 +47,7 @@ from transgrasp.core.errors import FrameMismatchError, InputError
 from transgrasp.core.grasp import Grasp, GraspGroup
 from transgrasp.geometry import ObjectGeometry, PointCloud, TablePlane
 from transgrasp.grasp.contacts import JawContacts, jaw_contacts, revolution_contact_cloud
-from transgrasp.grasp.gripper import GripperConfig, gripper_collides
+from transgrasp.grasp.gripper import CollisionScene, GripperConfig, collision_scene, gripper_path_collides
 from transgrasp.grasp.quality import (
     angle_score,
     antipodal_score,
@@ -510,6 +510,7 @@ def score_grasps(
     wrenches = np.zeros((n, 2 * (cfg.cone_edges + 2), 6))
     done_b = np.zeros(n, dtype=bool)
     ok_b = np.zeros(n, dtype=bool)  # passed every gate but Q1, Q1 still to compute
+    prepared: list[CollisionScene] = []  # the scene for the collision gate, prepared once on first use
 
     def stage_b(idx: np.ndarray) -> None:
         if idx.size == 0:
@@ -541,16 +542,14 @@ def score_grasps(
             if gate_inferred:
                 fail["inferred_contacts"][idx] = con.valid & ~seen.any(axis=1)
         if cfg.gates.reject_collisions:
-            hit = np.zeros(idx.size, dtype=bool)
-            for back_m in (0.0, *cfg.gates.approach_path_m):
-                todo = np.flatnonzero(~hit)  # a grasp that already hit stays hit: test the others only
-                if todo.size == 0:
-                    break
-                hit[todo] = gripper_collides(
-                    scene, Ri[todo], (ti - back_m * Ri[:, :, 0])[todo], wi[todo], di[todo], g, table,
-                    table_clearance_m=cfg.table_clearance_m, min_collision_points=cfg.min_collision_points,
-                    margin_m=0.5 * np.sqrt(3) * cfg.collision_voxel_m,
-                )
+            if not prepared:
+                prepared.append(collision_scene(scene, table, cfg.table_clearance_m))
+            # at the grasp and retreated along its approach path (a grasp that hits at one pose is not tested further)
+            hit = gripper_path_collides(
+                prepared[0], Ri, ti, wi, di, g, table, retreats_m=(0.0, *cfg.gates.approach_path_m),
+                table_clearance_m=cfg.table_clearance_m, min_collision_points=cfg.min_collision_points,
+                margin_m=0.5 * np.sqrt(3) * cfg.collision_voxel_m,
+            )
             fail["collision"][idx] = hit
         q = comp["q1"]
         q[idx[~con.valid]] = 0.0
@@ -582,6 +581,34 @@ def score_grasps(
         s_q = np.clip(comp["q1"][idx] / q_ref, 0.0, 1.0) if q_ref > 0 else np.zeros(len(idx))
         return partial_a[idx] + w_anti * comp["anti"][idx] + w_q * s_q
 
+    # Stage B's results for a candidate do not depend on which others share the call (pads, depth, collisions and
+    # wrenches are each computed per pose), so the ranking's next batches are computed ahead in one call — a window
+    # of batches (two first: most objects need two) that doubles up to _STAGE_B_AHEAD — and every array stage B
+    # writes is put back at once; a batch's results are written when the ranking reaches it, exactly as if stage B
+    # ran on it then (never reached: dropped).
+    state = [d, comp["raw"], dropped, pending, ok_a, partial_a, contacts, contact_normals, wrenches, reason, upper,
+             done_b, ok_b, *(comp[k] for k in ("n_between", "anti", "theta_n_deg", "q1", "observed_contacts")),
+             *(fail[k] for k in ("no_contact", "inferred_contacts", "collision", "q1_zero"))]
+    ahead: dict[str, Any] = {"start": 0, "stop": 0, "after": [], "batches": min(2, _STAGE_B_AHEAD)}
+
+    def stage_b_at(order: np.ndarray, pos: int, size: int) -> None:
+        """Stage B on ``order[pos: pos + size]``, from the window computed ahead (computing the next one if needed)."""
+        idx = order[pos: pos + size]
+        if idx.size == 0:
+            return
+        if not ahead["start"] <= pos < pos + idx.size <= ahead["stop"]:
+            stop = min(len(order), pos + ahead["batches"] * size)
+            win = order[pos: stop]
+            before = [a[win] for a in state]
+            stage_b(win)
+            ahead.update(start=pos, stop=stop, after=[a[win] for a in state],
+                         batches=min(2 * ahead["batches"], _STAGE_B_AHEAD))
+            for a, b in zip(state, before, strict=True):
+                a[win] = b
+        lo = pos - ahead["start"]
+        for a, b in zip(state, ahead["after"], strict=True):
+            a[idx] = b[lo: lo + idx.size]
+
     if cfg.top_k is None:
         stage_b(np.arange(n))
         stage_c(np.nonzero(ok_b)[0])
@@ -604,7 +631,7 @@ def score_grasps(
                 passed_now = pick[comp["q1"][pick] > 0] if cfg.gates.reject_q1_zero else pick
                 finals.extend(final_of(passed_now).tolist())
             else:
-                stage_b(order_a[pos_a: pos_a + batch_b])
+                stage_b_at(order_a, pos_a, batch_b)
                 pos_a += batch_b
 
     if dropped.any():  # as side_sweep_grasps: swept poses whose pads do not hold the object are no candidates
@@ -631,6 +658,11 @@ def score_grasps(
         grasps=grasps, components=comp, failures=fail, q1_reason=reason, order=order,
         contacts=contacts, contact_normals=contact_normals, ideal_mode=mode, weights=cfg.weights,
     )
+
+
+_STAGE_B_AHEAD = 8
+"""At most this many of the ranking's stage-B batches are computed in one call (see ``stage_b_at`` in
+:func:`score_grasps`; 1: one batch at a time)."""
 
 
 class GraspRefiner:

@@ -39,7 +39,7 @@ from transgrasp.core.grasp import GraspGroup
 from transgrasp.geometry import ObjectGeometry, PointCloud, TablePlane, fit_object_frame
 from transgrasp.geometry.fitting import MAX_COORDINATE_M
 from transgrasp.grasp.contacts import JawContacts, jaw_contacts, revolution_contact_cloud
-from transgrasp.grasp.gripper import GripperConfig, gripper_collides, local_planes
+from transgrasp.grasp.gripper import GripperConfig, collision_scene, gripper_collides, local_planes
 
 __all__ = [
     "AntipodalSampler",
@@ -343,9 +343,12 @@ def sample_antipodal_grasps(
     order = np.argsort(-raw, kind="stable")
     free_parts: list[np.ndarray] = []
     n_free = 0
-    for start in range(0, len(order), 256):
-        batch = order[start: start + 256]
-        coll = gripper_collides(scene, R[batch], c[batch], w[batch], depths[batch], g, table,
+    prepared = collision_scene(scene, table, cfg.table_clearance_m)  # once for every batch
+    # the first max_candidates free ones in raw-score order are the same whatever the batch (each grasp's test is its
+    # own): large batches, few calls
+    for start in range(0, len(order), _COLLISION_BATCH):
+        batch = order[start: start + _COLLISION_BATCH]
+        coll = gripper_collides(prepared, R[batch], c[batch], w[batch], depths[batch], g, table,
                                 table_clearance_m=cfg.table_clearance_m,
                                 margin_m=0.5 * np.sqrt(3) * cfg.collision_voxel_m)
         free_parts.append(batch[~coll])
@@ -357,6 +360,11 @@ def sample_antipodal_grasps(
         R[sel], c[sel], widths_m=w[sel], scores=raw[sel], heights_m=g.finger_width_m, depths_m=depths[sel],
         object_ids=object_id, frame=cloud.frame, check=False,
     )
+
+
+_COLLISION_BATCH = 1024
+""":func:`sample_antipodal_grasps` tests collisions this many candidates at a time, in raw-score order, until
+``max_candidates`` are free (the good candidates of an object rarely fill more than one batch)."""
 
 
 def contact_depths(
@@ -387,7 +395,9 @@ def contact_depths(
         sl = slice(start, min(n, start + chunk))
         q = local_planes(pts_T, R32[sl], t32[sl])  # the float32 values of grasp_local_points, as planes
         foot = (np.abs(q[:, 1]) <= gripper.palm_width_m / 2) & (np.abs(q[:, 2]) <= gripper.palm_height_m / 2)
-        extent[sl] = np.maximum(np.where(foot, -q[:, 0], 0.0).max(axis=1), 0.0)
+        # max(where(foot, -x, 0)) as -min(where(foot, x, 0)), without negating the plane (negation is exact; at
+        # most the sign of a zero extent differs, and finger_length - (+-0) - margin is the same float)
+        extent[sl] = np.maximum(-np.where(foot, q[:, 0], 0.0).min(axis=1), 0.0)
     depth = gripper.finger_length_m - extent - palm_margin_m
     if table is not None and n:
         up = table.normal
