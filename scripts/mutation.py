@@ -62,7 +62,7 @@ GATES: dict[str, dict[str, tuple[str, ...] | None]] = {
             r"^gate_inferred = ", r'^fail\["no_contact"\]\[idx\] =', r"^if contact_observed is not None",
             r"^seen = ", r'^comp\["observed_contacts"\]\[idx\] =', r"^if gate_inferred",
             r'^fail\["inferred_contacts"\]\[idx\] =', r"^if cfg\.gates\.reject_(collisions|q1_zero)",
-            r"^hit(\[todo\])? = ", r"^for back_m in ", r"^todo = ", r'^fail\["collision"\]\[idx\] =',
+            r"^hit = ", r'^fail\["collision"\]\[idx\] =',
             # Q1 = 0 by both routes: the friction-cone test (stage B) and the hull (stage C), and what still waits
             # (not stage C's `ok_b[idx] = False`: its `True` mutant only loops the branch-and-bound forever, a timeout
             # that would cost half a minute of the budget)
@@ -74,6 +74,11 @@ GATES: dict[str, dict[str, tuple[str, ...] | None]] = {
         # no passing grasp -> a refusal with every gate's count (not the wording of its message)
         "ScoredGrasps.choose": ALL,
         "ScoredGrasps.refusal": (r"^counts = ", r"^if len\(self\) == 0", r"^return Refusal\("),
+    },
+    "src/transgrasp/grasp/gripper.py": {
+        # the approach path: every retreated pose is tested, a hit at any of them is a collision (not the defaults,
+        # which the refiner overrides, nor the empty-input return, which decides no grasp)
+        "gripper_path_collides": (r"^approach = ", r"^t_all = ", r"^return _collides_any\("),
     },
     "src/transgrasp/grasp/quality.py": {
         # Q1 = 0 without a hull: the contact line must lie inside both friction cones
