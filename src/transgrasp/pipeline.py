@@ -111,6 +111,10 @@ class PipelineConfig:
     wall or another vessel behind it); only the largest group is kept (0 = keep every depth)."""
     model_surface_step_m: float = 0.003
     """Spacing of the points sampled on an object model's surface (the grasp stage's object cloud)."""
+    refuse_unplaced: bool = True
+    """No grasp on an object whose model nothing places (``ObjectModel.placed`` false: its foot hidden and too few
+    returns on it): along the line of sight it may stand decimetres from where the model is, so a grasp on it is a
+    guess. The object is still located and reported (skipped, with the reason)."""
     max_scene_points: int = 20000
     """Scene points used for collision checks (randomly subsampled, seeded)."""
     normals: Literal["image", "knn"] = "image"
@@ -685,6 +689,10 @@ class Pipeline:
                     continue
                 if target is not None and obj.index != target:
                     continue  # the caller named the object: the others are located but not grasp-checked
+                if cfg.refuse_unplaced and isinstance(obj.model, ObjectModel) and not obj.model.placed:
+                    obj.skipped = ("its model's distance is unchecked (the foot is hidden and too few returns lie on "
+                                   "it): a grasp there would be a guess along the line of sight")
+                    continue
                 with timer.stage("candidates"):
                     if cfg.candidates == "given":
                         cands = self._given_candidates(candidates, obj.index)

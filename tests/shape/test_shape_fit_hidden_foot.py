@@ -99,7 +99,7 @@ def test_visible_foot_is_not_moved_by_returns_in_front() -> None:
     assert np.linalg.norm(fit.foot - centre) < 0.05 * np.linalg.norm(centre)
 
 
-def test_a_model_nothing_places_writes_no_depth() -> None:
+def test_a_model_nothing_places_writes_no_depth_and_gets_no_grasp() -> None:
     """Foot hidden and no return on the glass: the model stands where the lowest visible outline puts it, tens of mm
     too far, and says it is not placed; the pipeline then fills its mask from the fallback, not from the model (the
     nearer vessel, whose foot the bench places, still writes its depth)."""
@@ -127,3 +127,9 @@ def test_a_model_nothing_places_writes_no_depth() -> None:
     assert not (src[mask] == 2).any()  # none from the unplaced one: the fallback's (3) or missing (0)
     assert (src[mask] == 3).mean() > 0.9
     assert any("distance is unchecked" in n for n in res.notes)
+    # and no grasp is offered on it: located and reported, skipped with the reason (unless the caller opts out)
+    assert back.scored is None and back.chosen is None and "distance is unchecked" in (back.skipped or "")
+    assert front.skipped is None and front.scored is not None
+    loose = Pipeline(PipelineConfig(segmentation="given", plan=False, refuse_unplaced=False))(
+        frame, instances=instances_from_masks(np.stack([mask, occ])), table=plane)
+    assert loose.objects[0].skipped is None and loose.objects[0].scored is not None

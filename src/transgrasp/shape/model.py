@@ -91,7 +91,8 @@ class ObjectModel(ABC):
     placed: bool
     """False when nothing fixes the model's distance along the line of sight: its foot is hidden (so the bench does
     not place it) and too few returns lie on it to bound it (quality ``poor``). The pipeline writes no depth for
-    such a model (the fallback fills its mask: its place may be off by decimetres)."""
+    such a model (the fallback fills its mask: its place may be off by decimetres) and offers no grasp on it
+    (``PipelineConfig.refuse_unplaced``)."""
     notes: tuple[str, ...]
     """What the fit noticed."""
 
