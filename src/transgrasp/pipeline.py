@@ -445,19 +445,24 @@ class Pipeline:
                 mask = inst.masks[obj.index]
                 rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
                 box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1)
-                d_model = obj.model.render_depth(frame.intrinsics, bbox=box)
-                sel = mask & (d_model > 0)
-                if not sel.any():
+                x0, y0, x1, y1 = box
+                crop_mask = mask[y0:y1, x0:x1]
+                # the model's depth at the mask's pixels alone (its render on the whole box, where only these are
+                # used, cast up to twice the rays: a lying model's box is mostly bench)
+                mv, mu = np.nonzero(crop_mask)
+                K = frame.intrinsics
+                t = obj.model.depth_along(np.column_stack([(mu + x0 - K.cx) / K.fx, (mv + y0 - K.cy) / K.fy,
+                                                           np.ones(len(mu))]))
+                d_model = np.zeros(crop_mask.shape, np.float32)
+                d_model[mv, mu] = np.where(np.isfinite(t), t, 0.0).astype(np.float32)
+                crop_sel = d_model > 0
+                if not crop_sel.any():
                     continue
                 # mask pixels the solid does not reach (a nozzle, a handle, the mask's own slack) take the depth of
                 # the nearest modelled pixel: the object's own surface is a better guess than a fill from returns
                 # that see through it
-                x0, y0, x1, y1 = box
-                crop_sel = sel[y0:y1, x0:x1]
                 _, (iy, ix) = ndimage.distance_transform_edt(~crop_sel, return_indices=True)
-                crop_d = d_model[y0:y1, x0:x1][iy, ix]
-                crop_mask = mask[y0:y1, x0:x1]
-                depth[y0:y1, x0:x1][crop_mask] = crop_d[crop_mask]
+                depth[y0:y1, x0:x1][crop_mask] = d_model[iy, ix][crop_mask]
                 source[y0:y1, x0:x1][crop_mask] = 2
         source[depth <= 0] = 0
         return depth, source
