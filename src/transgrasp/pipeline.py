@@ -56,6 +56,7 @@ from transgrasp.grasp import (
 )
 from transgrasp.shape import NoModel, ObjectModel, ShapeConfig, fit_object_model
 from transgrasp.shape.consistency import run_consistency
+from transgrasp.shape.model import pixel_rays
 from transgrasp.shape.verify import VerifyConfig
 
 __all__ = [
@@ -450,9 +451,7 @@ class Pipeline:
                 # the model's depth at the mask's pixels alone (its render on the whole box, where only these are
                 # used, cast up to twice the rays: a lying model's box is mostly bench)
                 mv, mu = np.nonzero(crop_mask)
-                K = frame.intrinsics
-                t = obj.model.depth_along(np.column_stack([(mu + x0 - K.cx) / K.fx, (mv + y0 - K.cy) / K.fy,
-                                                           np.ones(len(mu))]))
+                t = obj.model.depth_along(pixel_rays(mu + x0, mv + y0, frame.intrinsics))
                 d_model = np.zeros(crop_mask.shape, np.float32)
                 d_model[mv, mu] = np.where(np.isfinite(t), t, 0.0).astype(np.float32)
                 crop_sel = d_model > 0

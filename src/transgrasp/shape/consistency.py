@@ -129,10 +129,9 @@ def run_consistency(
     if len(passed) < n:
         # what the pre-check dropped is no object: it hides nothing, so it blocks no outline in the fits (step 5's
         # reason, without a first fit against it and a second one without it)
-        gone = np.asarray(np.any(masks[[i for i in range(n) if i not in passed]], axis=0), dtype=bool)
-        if passed:
-            gone &= ~np.any(masks[passed], axis=0)
-        occ = occ & ~gone
+        passed_at = np.zeros(n, dtype=bool)
+        passed_at[passed] = True
+        occ = occ & ~(masks[~passed_at].any(axis=0) & ~masks[passed_at].any(axis=0))
     dets = [Detection(masks[i].copy(), float(scores[i]), int(labels[i]), fit(masks[i], occ), [i]) for i in passed]
 
     merged = _merge(dets, fit, depth_m, intrinsics, plane, cfg, occ)

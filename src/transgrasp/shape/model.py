@@ -36,9 +36,16 @@ from transgrasp.core.camera import CameraIntrinsics
 from transgrasp.core.errors import InputError
 from transgrasp.geometry.fitting import ObjectGeometry
 
-__all__ = ["NoModel", "ObjectModel", "RevolutionModel", "orthonormal_pair"]
+__all__ = ["NoModel", "ObjectModel", "RevolutionModel", "orthonormal_pair", "pixel_rays"]
 
 Quality = Literal["good", "fair", "poor"]
+
+
+def pixel_rays(u: np.ndarray, v: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+    """(N, 3) rays with z = 1 through pixel centres ``(u, v)`` (so a ray's ``t`` is planar depth)."""
+    u = np.asarray(u, dtype=np.float64).reshape(-1)
+    v = np.asarray(v, dtype=np.float64).reshape(-1)
+    return np.column_stack([(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy, np.ones(len(u))])
 
 
 def orthonormal_pair(axis: np.ndarray) -> np.ndarray:
@@ -206,10 +213,8 @@ class ObjectModel(ABC):
         if box is None:
             return depth, normals
         x0, y0, x1, y1 = box
-        v, u = np.mgrid[y0:y1, x0:x1].astype(np.float64)
-        rays = np.stack([(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy,
-                         np.ones_like(u)], axis=-1).reshape(-1, 3)
-        t, n = self.intersect(rays)
+        v, u = np.mgrid[y0:y1, x0:x1]
+        t, n = self.intersect(pixel_rays(u, v, intrinsics))
         hit = np.isfinite(t)
         d = np.where(hit, t, 0.0).reshape(y1 - y0, x1 - x0)
         depth[y0:y1, x0:x1] = d.astype(np.float32)
@@ -223,10 +228,8 @@ class ObjectModel(ABC):
         if box is None:
             return depth
         x0, y0, x1, y1 = box
-        v, u = np.mgrid[y0:y1, x0:x1].astype(np.float64)
-        rays = np.stack([(u - intrinsics.cx) / intrinsics.fx, (v - intrinsics.cy) / intrinsics.fy,
-                         np.ones_like(u)], axis=-1).reshape(-1, 3)
-        t = self.depth_along(rays)
+        v, u = np.mgrid[y0:y1, x0:x1]
+        t = self.depth_along(pixel_rays(u, v, intrinsics))
         depth[y0:y1, x0:x1] = np.where(np.isfinite(t), t, 0.0).reshape(y1 - y0, x1 - x0).astype(np.float32)
         return depth
 
